@@ -1,5 +1,5 @@
 perennial_add_test(mapping
-  SOURCES frame_slice_test.cc triangulation_test.cc session_builder_test.cc
+  SOURCES triangulation_test.cc session_builder_test.cc
   LINK perennial::mapping perennial::testing LABELS mapping)
 perennial_add_test(mapping_cli SOURCES map_build_cli_test.cc
   LINK perennial::mapping perennial::testing nlohmann_json::nlohmann_json LABELS mapping)

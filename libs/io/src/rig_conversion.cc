@@ -47,4 +47,19 @@ geometry::CameraRig RigFromMessage(const msg::RigDescription& rig) {
   return out;
 }
 
+std::string RigLayout(const msg::RigDescription& rig) {
+  std::string out;
+  for (const msg::CameraDescription& c : rig.cameras) {
+    if (!out.empty()) out += ", ";
+    out += c.name;
+    out += ' ';
+    out += std::to_string(c.width);
+    out += 'x';
+    out += std::to_string(c.height);
+    out += ' ';
+    out += msg::CameraModelName(c.model);
+  }
+  return out;
+}
+
 }  // namespace perennial::io

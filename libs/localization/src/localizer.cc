@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "perennial/common/error.h"
+#include "perennial/features/matching.h"
 #include "perennial/localization/selection.h"
 
 namespace perennial::localization {
@@ -22,6 +23,22 @@ bool LocalizerOptions::Check(std::string* why) const {
   }
   if (!matching.Check(&inner)) {
     *why = "matching: " + inner;
+    return false;
+  }
+  if (!(rematch_radius_px >= 0.0) || !std::isfinite(rematch_radius_px)) {
+    *why = "rematch_radius_px must be 0 (off) or a positive radius";
+    return false;
+  }
+  if (!(relocalization_radius_m > 0.0) || !std::isfinite(relocalization_radius_m)) {
+    *why = "relocalization_radius_m must be a positive distance";
+    return false;
+  }
+  if (!relocalization_matching.Check(&inner)) {
+    *why = "relocalization_matching: " + inner;
+    return false;
+  }
+  if (!relocalization_solver.Check(&inner)) {
+    *why = "relocalization_solver: " + inner;
     return false;
   }
   if (!solver.Check(&inner)) {
@@ -46,7 +63,8 @@ Localizer::Localizer(const map::Map& map, const geometry::CameraRig& rig, const 
       rig_(rig),
       options_(Checked(options)),
       ranker_(map, options.ranker),
-      solver_(rig, options.solver) {
+      solver_(rig, options.solver),
+      relocalization_solver_(rig, options.relocalization_solver) {
   for (const map::Landmark& l : map.landmarks()) {
     const auto bytes = static_cast<uint32_t>(l.descriptor_bytes());
     if (descriptor_bytes_ == 0) descriptor_bytes_ = bytes;
@@ -57,8 +75,23 @@ Localizer::Localizer(const map::Map& map, const geometry::CameraRig& rig, const 
   }
 }
 
+void Localizer::CheckFrame(const msg::FeatureFrame& frame) const {
+  for (const msg::CameraFeatures& features : frame.cameras) {
+    if (features.camera_index >= rig_.size()) {
+      throw InputError("feature frame " + std::to_string(frame.frame_index) + " has camera index " +
+                       std::to_string(features.camera_index) + " but the rig has " + std::to_string(rig_.size()) +
+                       " cameras");
+    }
+    if (features.count() > 0 && features.descriptor_bytes != descriptor_bytes_) {
+      throw InputError("feature frame " + std::to_string(frame.frame_index) + " has " +
+                       std::to_string(features.descriptor_bytes) + "-byte descriptors, the map " +
+                       std::to_string(descriptor_bytes_) + " (features of another kind)");
+    }
+  }
+}
+
 Localizer::Solved Localizer::MatchAndSolve(const msg::FeatureFrame& frame, const geometry::Rigid3d& prior,
-                                           const std::vector<uint32_t>& landmarks) const {
+                                           const std::vector<uint32_t>& landmarks, double radius_px) const {
   Solved out;
   // The selected landmarks' first descriptors, one row each, shared by every camera.
   std::vector<uint8_t> descriptors(landmarks.size() * descriptor_bytes_);
@@ -70,27 +103,19 @@ Localizer::Solved Localizer::MatchAndSolve(const msg::FeatureFrame& frame, const
   std::vector<uint32_t> correspondence_landmark;
   std::vector<Eigen::Vector2d> predicted(landmarks.size());
   const double nan = std::numeric_limits<double>::quiet_NaN();
+  CheckFrame(frame);
   for (const msg::CameraFeatures& features : frame.cameras) {
-    if (features.camera_index >= rig_.size()) {
-      throw InputError("feature frame " + std::to_string(frame.frame_index) + " has camera index " +
-                       std::to_string(features.camera_index) + " but the rig has " + std::to_string(rig_.size()) +
-                       " cameras");
-    }
     if (features.count() == 0) continue;
-    if (features.descriptor_bytes != descriptor_bytes_) {
-      throw InputError("feature frame " + std::to_string(frame.frame_index) + " has " +
-                       std::to_string(features.descriptor_bytes) + "-byte descriptors, the map " +
-                       std::to_string(descriptor_bytes_));
-    }
     const geometry::RigCamera& camera = rig_.at(features.camera_index);
     const geometry::Rigid3d camera_from_map = (prior * camera.body_from_camera).Inverse();
     for (size_t i = 0; i < landmarks.size(); ++i) {
       const auto projection = camera.camera.Project(camera_from_map * map_.landmarks()[landmarks[i]].position_in_map);
       predicted[i] = projection.valid() ? projection.pixel : Eigen::Vector2d(nan, nan);
     }
-    const features::GuidedMatcher matcher(features, options_.matching.radius_px);
-    for (const features::Match& m :
-         matcher.FindMatches(predicted, descriptors, descriptor_bytes_, options_.matching)) {
+    features::GuidedMatchOptions matching = options_.matching;
+    matching.radius_px = radius_px;
+    const features::GuidedMatcher matcher(features, radius_px);
+    for (const features::Match& m : matcher.FindMatches(predicted, descriptors, descriptor_bytes_, matching)) {
       PoseCorrespondence c;
       c.camera_index = features.camera_index;
       c.pixel = Eigen::Vector2d(features.x[m.query], features.y[m.query]);
@@ -110,6 +135,23 @@ Localizer::Solved Localizer::MatchAndSolve(const msg::FeatureFrame& frame, const
   return out;
 }
 
+Localizer::Solved Localizer::Track(const msg::FeatureFrame& frame, const geometry::Rigid3d& prior,
+                                   const std::vector<uint32_t>& landmarks) const {
+  Solved first = MatchAndSolve(frame, prior, landmarks, options_.matching.radius_px);
+  if (!first.summary.success() || options_.rematch_radius_px <= 0.0) return first;
+  // Up to kPasses re-matches while the pose still moves by more than a centimetre: each pass
+  // starts closer to the truth, so more true matches fall inside the radius.
+  constexpr int kPasses = 3;
+  for (int pass = 0; pass < kPasses; ++pass) {
+    Solved next = MatchAndSolve(frame, first.summary.map_from_body, landmarks, options_.rematch_radius_px);
+    if (!next.summary.success()) break;
+    const double moved = (next.summary.map_from_body.translation - first.summary.map_from_body.translation).norm();
+    first = std::move(next);
+    if (moved < 0.01) break;
+  }
+  return first;
+}
+
 IterationResult Localizer::Step(const msg::FeatureFrame& frame, const geometry::Rigid3d& prior_map_from_body) {
   const auto start = std::chrono::steady_clock::now();
   IterationResult r;
@@ -119,25 +161,85 @@ IterationResult Localizer::Step(const msg::FeatureFrame& frame, const geometry::
   const std::vector<uint32_t> candidates =
       map_.CandidateLandmarkIndices(prior_map_from_body.translation, options_.candidate_radius_m);
   r.candidates = candidates.size();
+  CheckFrame(frame);
   if (candidates.empty()) {
     r.status = "no map landmark within " + std::to_string(options_.candidate_radius_m) + " m of the prior";
   } else {
     const RankedSelection selection = ranker_.Select(candidates);
     r.selected = selection.selected.size();
     r.r_sel = SelectionRatio(r.selected, r.candidates);
-    const Solved solved = MatchAndSolve(frame, prior_map_from_body, selection.selected);
+    const Solved solved = Track(frame, prior_map_from_body, selection.selected);
     r.matches = solved.matches;
     r.status = std::string(PoseStatusName(solved.summary.status));
     if (solved.summary.success()) {
       r.localized = true;
       r.map_from_body = solved.summary.map_from_body;
       r.inliers = solved.observed.size();
+      r.observed = solved.observed;
     }
     ranker_.Feedback(selection.selected, solved.observed);
     if (options_.compute_reference) {
-      const Solved reference = MatchAndSolve(frame, prior_map_from_body, candidates);
+      const Solved reference = Track(frame, prior_map_from_body, candidates);
       r.reference_inliers = reference.observed.size();
       r.r_obs = ObservationRatio(r.inliers, reference.observed.size());
+    }
+  }
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return r;
+}
+
+IterationResult Localizer::Relocalize(const msg::FeatureFrame& frame,
+                                      const std::optional<geometry::Rigid3d>& near_pose) {
+  const auto start = std::chrono::steady_clock::now();
+  CheckFrame(frame);
+  IterationResult r;
+  r.stamp_ns = frame.header.stamp_ns;
+  r.relocalization = true;
+  r.prior_map_from_body = near_pose.value_or(geometry::Rigid3d());
+  r.map_from_body = r.prior_map_from_body;
+  std::vector<uint32_t> candidates;
+  if (near_pose) {
+    candidates = map_.CandidateLandmarkIndices(near_pose->translation, options_.relocalization_radius_m);
+  } else {
+    candidates.resize(map_.landmarks().size());
+    for (uint32_t i = 0; i < candidates.size(); ++i) candidates[i] = i;
+  }
+  r.candidates = candidates.size();
+  std::vector<uint8_t> train(candidates.size() * descriptor_bytes_);
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    const map::Landmark& l = map_.landmarks()[candidates[i]];
+    std::copy_n(l.descriptors.begin(), descriptor_bytes_, train.begin() + static_cast<std::ptrdiff_t>(i * descriptor_bytes_));
+  }
+  const features::DescriptorIndex index(train, descriptor_bytes_);
+  std::vector<PoseCorrespondence> correspondences;
+  std::vector<uint32_t> correspondence_landmark;
+  for (const msg::CameraFeatures& features : frame.cameras) {
+    if (features.count() == 0 || candidates.empty()) continue;
+    for (const features::Match& m :
+         index.FindMatches(features.descriptors, features.descriptor_bytes, options_.relocalization_matching)) {
+      const uint32_t landmark = candidates[m.train];
+      PoseCorrespondence c;
+      c.camera_index = features.camera_index;
+      c.pixel = Eigen::Vector2d(features.x[m.query], features.y[m.query]);
+      c.point_in_map = map_.landmarks()[landmark].position_in_map;
+      c.landmark = map_.landmarks()[landmark].id;
+      correspondences.push_back(c);
+      correspondence_landmark.push_back(landmark);
+    }
+  }
+  r.matches = correspondences.size();
+  if (candidates.empty()) {
+    r.status = "no map landmark within " + std::to_string(options_.relocalization_radius_m) + " m to relocalize";
+  } else {
+    const PoseSolverSummary summary = relocalization_solver_.Solve(correspondences);
+    r.status = std::string(PoseStatusName(summary.status));
+    if (summary.success()) {
+      r.localized = true;
+      r.map_from_body = summary.map_from_body;
+      for (uint32_t i : summary.inliers) r.observed.push_back(correspondence_landmark[i]);
+      std::sort(r.observed.begin(), r.observed.end());
+      r.observed.erase(std::unique(r.observed.begin(), r.observed.end()), r.observed.end());
+      r.inliers = r.observed.size();
     }
   }
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -281,59 +281,22 @@ SessionBuild BuildSession(const geometry::CameraRig& rig, const std::vector<Keyf
   return build;
 }
 
-GroundTruthRecording ReadGroundTruthRecording(const std::filesystem::path& sortie,
-                                              const FrameSlice& slice) {
-  io::McapReader reader = io::McapReader::Open(sortie);
-  const std::string where = sortie.string() + ": ";
-  const auto rigs = io::ReadTopic<msg::RigDescription>(reader, io::topics::kRig);
-  if (rigs.empty()) throw InputError(where + "no rig description on " + std::string(io::topics::kRig));
-  std::vector<msg::FeatureFrame> frames = io::ReadTopic<msg::FeatureFrame>(reader, io::topics::kFeatures);
-  if (frames.empty()) {
-    throw InputError(where + "no feature frames on " + std::string(io::topics::kFeatures) +
-                     " (run feature extraction first)");
-  }
-  std::vector<msg::PoseStamped> poses =
-      io::ReadTopic<msg::PoseStamped>(reader, io::topics::kGroundTruthPose);
-  if (poses.empty()) {
+std::vector<Keyframe> GroundTruthKeyframes(const io::Sortie& sortie) {
+  const std::string where = sortie.path.string() + ": ";
+  if (sortie.ground_truth.empty()) {
     throw InputError(where + "no ground truth on " + std::string(io::topics::kGroundTruthPose));
   }
-  std::sort(poses.begin(), poses.end(), [](const msg::PoseStamped& a, const msg::PoseStamped& b) {
-    return a.header.stamp_ns < b.header.stamp_ns;
-  });
-  auto to_rigid = [](const msg::PoseStamped& p) {
-    return geometry::Rigid3d(p.pose.orientation.normalized(), p.pose.position);
-  };
-
-  GroundTruthRecording out;
-  out.rig = io::RigFromMessage(rigs.front());
-  out.frame_count = frames.size();
-  std::vector<size_t> selected = slice.Indices(frames.size());
-  std::sort(selected.begin(), selected.end());  // keyframes in time order whatever the step sign
-  for (size_t index : selected) {
-    msg::FeatureFrame& frame = frames[index];
-    const int64_t stamp = frame.header.stamp_ns;
-    const auto after = std::lower_bound(
-        poses.begin(), poses.end(), stamp,
-        [](const msg::PoseStamped& p, int64_t s) { return p.header.stamp_ns < s; });
-    geometry::Rigid3d map_from_body;
-    if (after != poses.end() && after->header.stamp_ns == stamp) {
-      map_from_body = to_rigid(*after);
-    } else if (after != poses.begin() && after != poses.end()) {
-      const msg::PoseStamped& before = *(after - 1);
-      const double t = static_cast<double>(stamp - before.header.stamp_ns) /
-                       static_cast<double>(after->header.stamp_ns - before.header.stamp_ns);
-      map_from_body = geometry::Interpolate(to_rigid(before), to_rigid(*after), t);
-    } else {
-      throw InputError(where + "frame " + std::to_string(index) + " (stamp " + std::to_string(stamp) +
+  if (!sortie.has_features) throw InputError(where + "the frames have no features (extract them first)");
+  std::vector<Keyframe> keyframes;
+  for (const io::SortieFrame& frame : sortie.frames) {
+    const auto map_from_body = sortie.GroundTruthAt(frame.stamp_ns);
+    if (!map_from_body) {
+      throw InputError(where + "frame " + std::to_string(frame.index) + " (stamp " + std::to_string(frame.stamp_ns) +
                        " ns) lies outside the ground truth's time span");
     }
-    out.keyframes.push_back({stamp, map_from_body, std::move(frame)});
+    keyframes.push_back({frame.stamp_ns, *map_from_body, frame.features});
   }
-  if (out.keyframes.empty()) {
-    throw InputError(where + "the frame slice selects none of the " +
-                     std::to_string(frames.size()) + " frames");
-  }
-  return out;
+  return keyframes;
 }
 
 }  // namespace perennial::mapping

@@ -20,7 +20,7 @@
 #include "perennial/geometry/camera_rig.h"
 #include "perennial/io/messages.h"
 #include "perennial/map/map_store.h"
-#include "perennial/mapping/frame_slice.h"
+#include "perennial/io/sortie.h"
 #include "perennial/mapping/triangulation.h"
 
 namespace perennial::mapping {
@@ -68,17 +68,10 @@ struct SessionBuild {
 SessionBuild BuildSession(const geometry::CameraRig& rig, const std::vector<Keyframe>& keyframes,
                           const std::string& name, const SessionBuilderOptions& options = {});
 
-// A recording's rig and the keyframes of `slice` (over the /features frames in log order) with
-// their ground-truth map_from_body (/ground_truth/pose, world frame = map frame): the pose at the
-// frame's stamp, interpolated between the two nearest samples when it falls between them. Throws
-// InputError naming the file when the recording has no rig, no features or no ground truth, or a
-// selected frame lies outside the ground truth's time span.
-struct GroundTruthRecording {
-  geometry::CameraRig rig;
-  std::vector<Keyframe> keyframes;
-  size_t frame_count = 0;  // all /features frames of the recording
-};
-GroundTruthRecording ReadGroundTruthRecording(const std::filesystem::path& sortie,
-                                              const FrameSlice& slice);
+// The keyframes of a sortie (io::ReadSortie, with features: features::ExtractSortieFeatures) with
+// their ground-truth map_from_body (world frame = map frame; Sortie::GroundTruthAt). Throws
+// InputError naming the file when the sortie has no ground truth, a frame has no features, or a
+// frame lies outside the ground truth's time span.
+std::vector<Keyframe> GroundTruthKeyframes(const io::Sortie& sortie);
 
 }  // namespace perennial::mapping

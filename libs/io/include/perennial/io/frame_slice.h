@@ -9,7 +9,7 @@
 #include <string_view>
 #include <vector>
 
-namespace perennial::mapping {
+namespace perennial::io {
 
 struct FrameSlice {
   std::optional<int64_t> start;
@@ -24,4 +24,4 @@ struct FrameSlice {
 // the text for anything else or a zero step. An empty text is the whole sequence.
 FrameSlice ParseFrameSlice(std::string_view text);
 
-}  // namespace perennial::mapping
+}  // namespace perennial::io

@@ -1,11 +1,11 @@
-#include "perennial/mapping/frame_slice.h"
+#include "perennial/io/frame_slice.h"
 
 #include <algorithm>
 #include <charconv>
 
 #include "perennial/common/error.h"
 
-namespace perennial::mapping {
+namespace perennial::io {
 
 namespace {
 
@@ -71,4 +71,4 @@ std::vector<size_t> FrameSlice::Indices(size_t count) const {
   return out;
 }
 
-}  // namespace perennial::mapping
+}  // namespace perennial::io

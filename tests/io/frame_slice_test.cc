@@ -1,10 +1,10 @@
-#include "perennial/mapping/frame_slice.h"
+#include "perennial/io/frame_slice.h"
 
 #include <gtest/gtest.h>
 
 #include "perennial/common/error.h"
 
-namespace perennial::mapping {
+namespace perennial::io {
 namespace {
 
 std::vector<size_t> Slice(const char* text, size_t n) { return ParseFrameSlice(text).Indices(n); }
@@ -35,4 +35,4 @@ TEST(FrameSlice, RejectsMalformedText) {
 }
 
 }  // namespace
-}  // namespace perennial::mapping
+}  // namespace perennial::io

@@ -1,0 +1,104 @@
+#include "perennial/io/sortie.h"
+
+#include <algorithm>
+#include <map>
+#include <string>
+
+#include "perennial/common/error.h"
+#include "perennial/io/recording.h"
+#include "perennial/io/rig_conversion.h"
+
+namespace perennial::io {
+
+std::optional<geometry::Rigid3d> Sortie::GroundTruthAt(int64_t stamp_ns) const {
+  const auto& poses = ground_truth.poses;
+  const auto after = std::lower_bound(poses.begin(), poses.end(), stamp_ns,
+                                      [](const StampedPose& p, int64_t s) { return p.stamp_ns < s; });
+  if (after != poses.end() && after->stamp_ns == stamp_ns) return after->world_from_body;
+  if (after == poses.begin() || after == poses.end()) return std::nullopt;
+  const StampedPose& before = *(after - 1);
+  const double t = static_cast<double>(stamp_ns - before.stamp_ns) /
+                   static_cast<double>(after->stamp_ns - before.stamp_ns);
+  return geometry::Interpolate(before.world_from_body, after->world_from_body, t);
+}
+
+namespace {
+
+// The selected indices of `count` frames in time order whatever the step's sign.
+std::vector<size_t> Selected(const FrameSlice& slice, size_t count, const std::string& where) {
+  std::vector<size_t> selected = slice.Indices(count);
+  std::sort(selected.begin(), selected.end());
+  if (selected.empty()) {
+    throw InputError(where + "the frame slice selects none of the " + std::to_string(count) + " frames");
+  }
+  return selected;
+}
+
+}  // namespace
+
+Sortie ReadSortie(const std::filesystem::path& path, const FrameSlice& slice, const SortieReadOptions& options) {
+  McapReader reader = McapReader::Open(path);
+  const std::string where = path.string() + ": ";
+  Sortie out;
+  out.path = path;
+  const auto rigs = ReadTopic<msg::RigDescription>(reader, topics::kRig);
+  if (rigs.empty()) throw InputError(where + "no rig description on " + std::string(topics::kRig));
+  out.rig_message = rigs.front();
+  out.rig = RigFromMessage(out.rig_message);
+
+  std::vector<msg::PoseStamped> poses = ReadTopic<msg::PoseStamped>(reader, topics::kGroundTruthPose);
+  std::sort(poses.begin(), poses.end(), [](const msg::PoseStamped& a, const msg::PoseStamped& b) {
+    return a.header.stamp_ns < b.header.stamp_ns;
+  });
+  for (const msg::PoseStamped& p : poses) {
+    if (!out.ground_truth.poses.empty() && out.ground_truth.poses.back().stamp_ns == p.header.stamp_ns) continue;
+    out.ground_truth.poses.push_back(
+        {p.header.stamp_ns, geometry::Rigid3d(p.pose.orientation.normalized(), p.pose.position)});
+  }
+  out.odometry = ReadTopic<msg::WheelOdometry>(reader, topics::kWheelOdometry);
+
+  std::vector<msg::FeatureFrame> features = ReadTopic<msg::FeatureFrame>(reader, topics::kFeatures);
+  if (!features.empty()) {
+    out.has_features = true;
+    out.frame_count = features.size();
+    for (size_t index : Selected(slice, features.size(), where)) {
+      SortieFrame frame;
+      frame.index = index;
+      frame.stamp_ns = features[index].header.stamp_ns;
+      frame.features = std::move(features[index]);
+      out.frames.push_back(std::move(frame));
+    }
+    return out;
+  }
+  if (!options.read_images) return out;
+
+  // Images of the rig's cameras, grouped by stamp into frames.
+  std::map<int64_t, SortieFrame> by_stamp;
+  for (size_t c = 0; c < out.rig.size(); ++c) {
+    const std::string topic = topics::CameraImage(out.rig.at(c).name);
+    for (msg::Image& image : ReadTopic<msg::Image>(reader, topic)) {
+      SortieFrame& frame = by_stamp[image.header.stamp_ns];
+      frame.stamp_ns = image.header.stamp_ns;
+      if (std::find(frame.image_cameras.begin(), frame.image_cameras.end(), c) != frame.image_cameras.end()) {
+        throw InputError(where + topic + " has two images at stamp " + std::to_string(image.header.stamp_ns));
+      }
+      frame.image_cameras.push_back(static_cast<uint32_t>(c));
+      frame.images.push_back(std::move(image));
+    }
+  }
+  if (by_stamp.empty()) {
+    throw InputError(where + "neither feature frames on " + std::string(topics::kFeatures) +
+                     " nor images of the rig's cameras (" + topics::CameraImage(out.rig.at(0).name) + ", ...)");
+  }
+  std::vector<SortieFrame> all;
+  all.reserve(by_stamp.size());
+  for (auto& [stamp, frame] : by_stamp) all.push_back(std::move(frame));
+  out.frame_count = all.size();
+  for (size_t index : Selected(slice, all.size(), where)) {
+    all[index].index = index;
+    out.frames.push_back(std::move(all[index]));
+  }
+  return out;
+}
+
+}  // namespace perennial::io
