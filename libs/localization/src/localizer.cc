@@ -101,6 +101,7 @@ Localizer::Solved Localizer::MatchAndSolve(const msg::FeatureFrame& frame, const
   }
   std::vector<PoseCorrespondence> correspondences;
   std::vector<uint32_t> correspondence_landmark;
+  std::vector<KeypointObservation> correspondence_keypoint;
   std::vector<Eigen::Vector2d> predicted(landmarks.size());
   const double nan = std::numeric_limits<double>::quiet_NaN();
   CheckFrame(frame);
@@ -123,12 +124,16 @@ Localizer::Solved Localizer::MatchAndSolve(const msg::FeatureFrame& frame, const
       c.landmark = map_.landmarks()[landmarks[m.train]].id;
       correspondences.push_back(c);
       correspondence_landmark.push_back(landmarks[m.train]);
+      correspondence_keypoint.push_back({landmarks[m.train], features.camera_index, m.query});
     }
   }
   out.matches = correspondences.size();
   out.summary = solver_.Solve(correspondences, prior);
   if (out.summary.success()) {
-    for (uint32_t i : out.summary.inliers) out.observed.push_back(correspondence_landmark[i]);
+    for (uint32_t i : out.summary.inliers) {
+      out.observed.push_back(correspondence_landmark[i]);
+      out.keypoints.push_back(correspondence_keypoint[i]);
+    }
     std::sort(out.observed.begin(), out.observed.end());
     out.observed.erase(std::unique(out.observed.begin(), out.observed.end()), out.observed.end());
   }
@@ -139,8 +144,10 @@ Localizer::Solved Localizer::Track(const msg::FeatureFrame& frame, const geometr
                                    const std::vector<uint32_t>& landmarks) const {
   Solved first = MatchAndSolve(frame, prior, landmarks, options_.matching.radius_px);
   if (!first.summary.success() || options_.rematch_radius_px <= 0.0) return first;
-  // Up to kPasses re-matches while the pose still moves by more than a centimetre: each pass
-  // starts closer to the truth, so more true matches fall inside the radius.
+  // One re-match, then more (up to kPasses) while the pose still moves by more than a centimetre:
+  // each pass starts closer to the truth, so more true matches fall inside the radius. Gating the
+  // first pass on how far the solve moved does not work: a pose dragged towards a wrong prior is
+  // precisely one that moved little (KITTI 07 without odometry: 3.3 cm RMS gated, 1.0 cm always).
   constexpr int kPasses = 3;
   for (int pass = 0; pass < kPasses; ++pass) {
     Solved next = MatchAndSolve(frame, first.summary.map_from_body, landmarks, options_.rematch_radius_px);
@@ -176,6 +183,7 @@ IterationResult Localizer::Step(const msg::FeatureFrame& frame, const geometry::
       r.map_from_body = solved.summary.map_from_body;
       r.inliers = solved.observed.size();
       r.observed = solved.observed;
+      r.keypoint_observations = solved.keypoints;
     }
     ranker_.Feedback(selection.selected, solved.observed);
     if (options_.compute_reference) {
@@ -213,6 +221,7 @@ IterationResult Localizer::Relocalize(const msg::FeatureFrame& frame,
   const features::DescriptorIndex index(train, descriptor_bytes_);
   std::vector<PoseCorrespondence> correspondences;
   std::vector<uint32_t> correspondence_landmark;
+  std::vector<KeypointObservation> correspondence_keypoint;
   for (const msg::CameraFeatures& features : frame.cameras) {
     if (features.count() == 0 || candidates.empty()) continue;
     for (const features::Match& m :
@@ -225,6 +234,7 @@ IterationResult Localizer::Relocalize(const msg::FeatureFrame& frame,
       c.landmark = map_.landmarks()[landmark].id;
       correspondences.push_back(c);
       correspondence_landmark.push_back(landmark);
+      correspondence_keypoint.push_back({landmark, features.camera_index, m.query});
     }
   }
   r.matches = correspondences.size();
@@ -236,7 +246,10 @@ IterationResult Localizer::Relocalize(const msg::FeatureFrame& frame,
     if (summary.success()) {
       r.localized = true;
       r.map_from_body = summary.map_from_body;
-      for (uint32_t i : summary.inliers) r.observed.push_back(correspondence_landmark[i]);
+      for (uint32_t i : summary.inliers) {
+        r.observed.push_back(correspondence_landmark[i]);
+        r.keypoint_observations.push_back(correspondence_keypoint[i]);
+      }
       std::sort(r.observed.begin(), r.observed.end());
       r.observed.erase(std::unique(r.observed.begin(), r.observed.end()), r.observed.end());
       r.inliers = r.observed.size();

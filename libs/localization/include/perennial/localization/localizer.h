@@ -26,7 +26,7 @@ struct LocalizerOptions {
   RankerOptions ranker;
   features::GuidedMatchOptions matching;
   // After a successful solve the selected landmarks are matched again around the refined pose
-  // with this radius and the pose solved once more. A prior off by decimetres (a constant-velocity
+  // with this radius and the pose solved once more (up to 3 times while it still moves). A prior off by decimetres (a constant-velocity
   // guess through a turn) puts wrong keypoints inside the first radius whose consensus drags the
   // pose towards the prior; around the refined pose the true matches dominate and a radius of a
   // few sigma of the keypoint noise leaves the wrong ones out. 0 disables the second pass.
@@ -52,6 +52,13 @@ struct LocalizerOptions {
   bool Check(std::string* why) const;
 };
 
+// An inlier of the solve: which keypoint of which camera matched which landmark (map index).
+struct KeypointObservation {
+  uint32_t landmark = 0;
+  uint32_t camera = 0;
+  uint32_t keypoint = 0;
+};
+
 struct IterationResult {
   int64_t stamp_ns = 0;
   bool localized = false;
@@ -63,6 +70,7 @@ struct IterationResult {
   size_t matches = 0;
   size_t inliers = 0;  // |O_k|
   std::vector<uint32_t> observed;  // O_k: landmark indices of the inliers, sorted
+  std::vector<KeypointObservation> keypoint_observations;  // the inliers themselves
   bool relocalization = false;     // solved by Relocalize (no prior, no ranking)
   std::optional<size_t> reference_inliers;  // |O_k| under Omega(f_0, 1.0), when computed
   std::optional<double> r_sel;
@@ -97,6 +105,7 @@ class Localizer {
  private:
   struct Solved {
     std::vector<uint32_t> observed;  // landmark indices of the inliers
+    std::vector<KeypointObservation> keypoints;
     size_t matches = 0;
     PoseSolverSummary summary;
   };
