@@ -1,0 +1,6 @@
+# Offline map summarization: the landmark-budget ILP and its back-ends (CBC exact MILP, Ipopt
+# relaxation with rounding and repair).
+perennial_add_library(summarization
+  SOURCES src/problem.cc src/summarizer.cc src/cbc_backend.cc src/ipopt_backend.cc
+  PUBLIC_LINK perennial::common perennial::map
+  PRIVATE_LINK PkgConfig::CBC PkgConfig::IPOPT)

@@ -1,0 +1,128 @@
+#pragma once
+// Offline map summarization: choose which landmarks a map keeps under a landmark budget by
+// solving the integer program of problem.h, with one of two back-ends, and commit the removal as
+// one new map version.
+//
+//  - kCbc: the exact MILP with COIN-OR CBC (branch and cut), under a wall-clock time limit. It
+//    starts from the rounding heuristic's selection (a MIP start), so it returns at least that.
+//    When CBC stops at the limit with an incumbent, that incumbent is returned with its gap;
+//    without one, the heuristic's selection is returned and the status says so. The limit binds
+//    CBC's branch and cut; its root LP (Clp dual simplex) cannot be interrupted through the C
+//    interface and may overrun it on instances where coverage binds at many vertices (measured
+//    in bench/summarization). When the heuristic is already certified within mip_gap by the
+//    Lagrangian bound, CBC is not called at all (certify_start).
+//  - kIpopt: the continuous relaxation (0 ≤ x ≤ 1, ζ ≥ 0) with Ipopt's interior-point method, then
+//    RoundAndRepair from the fractional x. The bound is the Lagrangian bound of the relaxation's
+//    row multipliers, so the reported gap is a certified upper bound on the distance to the
+//    integer optimum.
+//
+// Every objective, slack and gap in the result is recomputed from the returned selection
+// (Evaluate), not taken from the solver, so both back-ends are measured the same way.
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "perennial/map/map.h"
+#include "perennial/map/map_store.h"
+#include "perennial/map/types.h"
+#include "perennial/summarization/problem.h"
+
+namespace perennial::summarization {
+
+enum class SummarizerSolver { kCbc, kIpopt };
+
+// "cbc" / "ipopt".
+std::string_view SolverName(SummarizerSolver solver);
+// Inverse of SolverName; throws InputError naming `name` otherwise.
+SummarizerSolver ParseSolver(std::string_view name);
+
+enum class SummaryStatus {
+  kUnderBudget,        // the map holds at most `budget` landmarks: nothing removed, no solve
+  kOptimal,            // CBC proved optimality (within mip_gap)
+  kTimeLimit,          // stopped at the time limit with an incumbent (CBC) or an iterate (Ipopt)
+  kHeuristicFallback,  // CBC had no incumbent of its own: the rounding heuristic's selection
+  kRounded,            // Ipopt solved the relaxation; its solution was rounded and repaired
+};
+
+// "under_budget", "optimal", "time_limit", "heuristic_fallback", "rounded".
+std::string_view StatusName(SummaryStatus status);
+
+struct SummarizerOptions {
+  ProblemOptions problem;  // budget, b, weights of q, λ
+  SummarizerSolver solver = SummarizerSolver::kCbc;
+  // Wall-clock limit of the solver call in seconds, > 0 (CBC: branch and cut, see above; Ipopt:
+  // checked after every interior-point iteration, the last iterate is then rounded).
+  double time_limit_s = 60.0;
+  // CBC stops once (objective - bound) / |objective| <= mip_gap (0: prove optimality).
+  double mip_gap = 1e-4;
+  // Pass the rounding heuristic's selection (from -q) to CBC as its starting incumbent.
+  bool cbc_warm_start = true;
+  // Before calling CBC, compare the rounding heuristic's selection with the zero-multiplier
+  // Lagrangian bound (the n best costs); when they agree within mip_gap the selection is
+  // certified optimal and CBC is not run (the common case when coverage does not bind).
+  bool certify_start = true;
+  // Extra CBC command-line parameters (name, value), e.g. {"preprocess", "off"}, applied after
+  // the defaults; for experiments and benchmarks.
+  std::vector<std::pair<std::string, std::string>> cbc_parameters;
+  // Let the solvers print their logs (stdout); otherwise they are silent.
+  bool verbose = false;
+  // Show progress of the long steps on stderr (perennial::Progress).
+  bool show_progress = false;
+
+  bool Check(std::string* why) const;
+};
+
+struct SummarizationResult {
+  map::MapVersion map_version = 0;  // version of the map that was summarized
+  uint64_t budget = 0;
+  // Ids of the landmarks to keep / remove, sorted; together every landmark of the map.
+  std::vector<map::LandmarkId> kept;
+  std::vector<map::LandmarkId> removed;
+  SummarizerSolver solver = SummarizerSolver::kCbc;
+  SummaryStatus status = SummaryStatus::kUnderBudget;
+  std::string message;  // one line on how the result was reached (fallbacks, limits)
+  // qᵀx + λ·1ᵀζ of the selection, its qᵀx part, and the best known lower bound on the optimum
+  // (the solver's bound or the Lagrangian bound, whichever is higher). Under budget, bound ==
+  // objective.
+  double objective = 0.0;
+  double score = 0.0;
+  double bound = 0.0;
+  // (objective - bound) / max(|bound|, 1e-9) >= 0: the relative distance to the optimum at most.
+  double gap = 0.0;
+  // Ipopt only: the objective of the relaxation's solution (NaN for the other back-end).
+  double relaxation_objective = 0.0;
+  // Σζ: landmark shortfall absorbed by slack over all vertices, and how many vertices are short.
+  uint64_t total_slack = 0;
+  uint32_t vertices_short = 0;
+  uint32_t vertices_constrained = 0;  // rows of the problem (vertices that observe something)
+  uint64_t repair_swaps = 0;          // swaps made by the rounding heuristic
+  double build_seconds = 0.0;         // building the sparse instance
+  double solve_seconds = 0.0;         // the solver call(s) and the repair
+  double seconds = 0.0;               // everything
+};
+
+// Summarizes `map` under `options`. Throws InputError if `options` is invalid. A map holding at
+// most `budget` landmarks is returned unchanged (status kUnderBudget); otherwise exactly
+// `budget` landmarks are kept.
+SummarizationResult Summarize(const map::Map& map, const SummarizerOptions& options);
+
+// The same on a prepared instance (benchmarks, tests): `landmark_ids` maps columns to ids and
+// `map_version` is copied into the result.
+SummarizationResult Summarize(const SummarizationProblem& problem,
+                              const std::vector<map::LandmarkId>& landmark_ids,
+                              map::MapVersion map_version, const SummarizerOptions& options);
+
+// Commits the removal of `result` to `store` as one transaction (one new version) with a
+// description naming the solver, budget and objective; returns the new version, or the current
+// one when nothing is removed. Throws InputError if the store is not at result.map_version (the
+// result was computed on another version of the map) and whatever RemoveLandmarks throws.
+map::MapVersion ApplySummary(const SummarizationResult& result, map::MapStore* store,
+                             const map::WriteOptions& write_options = {});
+
+// The description ApplySummary commits, e.g. "summarize cbc budget 150000 objective -2.1e5 gap
+// 0.01%".
+std::string SummaryDescription(const SummarizationResult& result);
+
+}  // namespace perennial::summarization

@@ -1,0 +1,203 @@
+#include "perennial/summarization/summarizer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <set>
+
+#include "backends.h"
+#include "perennial/common/error.h"
+#include "perennial/common/progress.h"
+
+namespace perennial::summarization {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double SecondsSince(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+void RequireValid(const SummarizerOptions& options) {
+  std::string why;
+  if (!options.Check(&why)) throw InputError("summarizer options: " + why);
+}
+
+}  // namespace
+
+std::string_view SolverName(SummarizerSolver solver) {
+  switch (solver) {
+    case SummarizerSolver::kCbc:
+      return "cbc";
+    case SummarizerSolver::kIpopt:
+      return "ipopt";
+  }
+  return "unknown";
+}
+
+SummarizerSolver ParseSolver(std::string_view name) {
+  if (name == "cbc") return SummarizerSolver::kCbc;
+  if (name == "ipopt") return SummarizerSolver::kIpopt;
+  throw InputError("unknown summarization solver '" + std::string(name) +
+                   "' (expected cbc or ipopt)");
+}
+
+std::string_view StatusName(SummaryStatus status) {
+  switch (status) {
+    case SummaryStatus::kUnderBudget:
+      return "under_budget";
+    case SummaryStatus::kOptimal:
+      return "optimal";
+    case SummaryStatus::kTimeLimit:
+      return "time_limit";
+    case SummaryStatus::kHeuristicFallback:
+      return "heuristic_fallback";
+    case SummaryStatus::kRounded:
+      return "rounded";
+  }
+  return "unknown";
+}
+
+bool SummarizerOptions::Check(std::string* why) const {
+  if (!problem.Check(why)) return false;
+  const auto fail = [why](const std::string& message) {
+    if (why != nullptr) *why = message;
+    return false;
+  };
+  if (!(time_limit_s > 0.0) || !std::isfinite(time_limit_s)) {
+    return fail("time_limit_s must be a finite number of seconds > 0");
+  }
+  if (!(mip_gap >= 0.0) || mip_gap >= 1.0) return fail("mip_gap must be in [0, 1)");
+  return true;
+}
+
+SummarizationResult Summarize(const SummarizationProblem& problem,
+                              const std::vector<map::LandmarkId>& landmark_ids,
+                              map::MapVersion map_version, const SummarizerOptions& options) {
+  RequireValid(options);
+  Check(landmark_ids.size() == problem.num_columns(),
+        "Summarize: " + std::to_string(landmark_ids.size()) + " ids for " +
+            std::to_string(problem.num_columns()) + " landmarks");
+  const Clock::time_point start = Clock::now();
+  SummarizationResult r;
+  r.map_version = map_version;
+  r.budget = problem.budget;
+  r.solver = options.solver;
+  r.vertices_constrained = problem.num_rows();
+  r.relaxation_objective = std::numeric_limits<double>::quiet_NaN();
+
+  std::vector<uint8_t> keep;
+  if (problem.num_columns() <= problem.budget) {
+    keep.assign(problem.num_columns(), 1);
+    r.status = SummaryStatus::kUnderBudget;
+    r.message = "the map holds " + std::to_string(problem.num_columns()) +
+                " landmarks, within the budget of " + std::to_string(problem.budget) +
+                ": nothing to remove";
+  } else {
+    Progress progress(std::string("summarize (") + std::string(SolverName(options.solver)) + ")",
+                      0, options.show_progress);
+    internal::BackendResult b;
+    if (options.solver == SummarizerSolver::kCbc) {
+      std::vector<uint8_t> start_selection;
+      std::vector<double> by_cost(problem.num_columns());
+      for (uint32_t i = 0; i < problem.num_columns(); ++i) by_cost[i] = -problem.cost[i];
+      RepairStats stats;
+      start_selection = RoundAndRepair(problem, by_cost, &stats);
+      const double start_objective = Evaluate(problem, start_selection).objective;
+      const double zero_bound = LagrangianBound(problem, {});
+      if (options.certify_start && start_objective - zero_bound <= options.mip_gap * std::abs(zero_bound)) {
+        // The bound proves the heuristic's selection optimal within mip_gap, which is all that
+        // CBC would prove.
+        b.keep = std::move(start_selection);
+        b.status = SummaryStatus::kOptimal;
+        b.repair_swaps = stats.coverage_swaps + stats.score_swaps;
+        b.message = "the rounding heuristic's selection is within mip_gap of the Lagrangian bound; CBC not needed";
+      } else {
+        b = internal::SolveWithCbc(problem, options,
+                                   options.cbc_warm_start ? std::span<const uint8_t>(start_selection)
+                                                          : std::span<const uint8_t>());
+        if (b.status == SummaryStatus::kHeuristicFallback) {
+          b.keep = std::move(start_selection);
+          b.repair_swaps = stats.coverage_swaps + stats.score_swaps;
+        }
+      }
+    } else {
+      b = internal::SolveWithIpopt(problem, options);
+    }
+    progress.Finish();
+    keep = std::move(b.keep);
+    r.status = b.status;
+    r.message = std::move(b.message);
+    r.relaxation_objective = b.relaxation_objective;
+    r.repair_swaps = b.repair_swaps;
+    r.bound = LagrangianBound(problem, {});
+    if (std::isfinite(b.bound)) r.bound = std::max(r.bound, b.bound);
+  }
+
+  const Evaluation e = Evaluate(problem, keep);
+  if (r.status != SummaryStatus::kUnderBudget) {
+    Check(e.kept == problem.budget, "Summarize: " + std::to_string(e.kept) +
+                                        " landmarks kept for a budget of " +
+                                        std::to_string(problem.budget));
+  }
+  r.objective = e.objective;
+  r.score = e.score;
+  r.total_slack = e.total_slack;
+  r.vertices_short = e.rows_short;
+  if (r.status == SummaryStatus::kUnderBudget) r.bound = r.objective;
+  // Solver bounds carry their tolerances: never report a negative gap.
+  r.bound = std::min(r.bound, r.objective);
+  r.gap = (r.objective - r.bound) / std::max(std::abs(r.bound), 1e-9);
+  r.kept.reserve(e.kept);
+  r.removed.reserve(problem.num_columns() - e.kept);
+  for (uint32_t i = 0; i < problem.num_columns(); ++i) {
+    (keep[i] != 0 ? r.kept : r.removed).push_back(landmark_ids[i]);
+  }
+  std::sort(r.kept.begin(), r.kept.end());
+  std::sort(r.removed.begin(), r.removed.end());
+  r.solve_seconds = SecondsSince(start);
+  r.seconds = r.solve_seconds;
+  return r;
+}
+
+SummarizationResult Summarize(const map::Map& map, const SummarizerOptions& options) {
+  RequireValid(options);
+  const Clock::time_point start = Clock::now();
+  const SummarizationProblem problem = BuildProblem(map, options.problem);
+  std::vector<map::LandmarkId> ids;
+  ids.reserve(map.landmarks().size());
+  for (const map::Landmark& l : map.landmarks()) ids.push_back(l.id);
+  const double build_s = SecondsSince(start);
+  SummarizationResult r = Summarize(problem, ids, map.version(), options);
+  r.build_seconds = build_s;
+  r.seconds = SecondsSince(start);
+  return r;
+}
+
+std::string SummaryDescription(const SummarizationResult& r) {
+  char text[256];
+  std::snprintf(text, sizeof(text),
+                "summarize %s budget %llu objective %.6g bound %.6g gap %.4g%% slack %llu (%s)",
+                std::string(SolverName(r.solver)).c_str(),
+                static_cast<unsigned long long>(r.budget), r.objective, r.bound, 100.0 * r.gap,
+                static_cast<unsigned long long>(r.total_slack),
+                std::string(StatusName(r.status)).c_str());
+  return text;
+}
+
+map::MapVersion ApplySummary(const SummarizationResult& result, map::MapStore* store,
+                             const map::WriteOptions& write_options) {
+  Check(store != nullptr, "ApplySummary: no store");
+  if (store->version() != result.map_version) {
+    throw InputError("ApplySummary: the summary was computed on map version " +
+                     std::to_string(result.map_version) + " but " + store->path().string() +
+                     " is at version " + std::to_string(store->version()));
+  }
+  if (result.removed.empty()) return store->version();
+  const std::set<map::LandmarkId> removed(result.removed.begin(), result.removed.end());
+  return store->RemoveLandmarks(removed, SummaryDescription(result), write_options);
+}
+
+}  // namespace perennial::summarization
