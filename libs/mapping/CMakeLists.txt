@@ -1,6 +1,7 @@
 # Building sessions of the map from keyframes with known poses: feature tracks, triangulation and
-# Ceres refinement of the landmarks.
+# Ceres refinement of the landmarks; the map update (offline localization, rich or observation
+# session, bundle adjustment against the fixed map).
 perennial_add_library(mapping
-  SOURCES src/triangulation.cc src/session_builder.cc
-  PUBLIC_LINK perennial::map perennial::io perennial::geometry perennial::features
-  PRIVATE_LINK Ceres::ceres)
+  SOURCES src/triangulation.cc src/session_builder.cc src/session_adjustment.cc src/map_update.cc
+  PUBLIC_LINK perennial::map perennial::io perennial::geometry perennial::features perennial::localization
+  PRIVATE_LINK Ceres::ceres nlohmann_json::nlohmann_json)

@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   perennial::cli::RegisterTrajCommands(app);
   perennial::cli::RegisterLocalizeCommands(app);
   perennial::cli::RegisterSimulateCommands(app);
+  perennial::cli::RegisterIngestCommands(app);
   perennial::cli::RegisterSummarizeCommands(app);
   try {
     app.parse(argc, argv);

@@ -110,6 +110,7 @@ SessionBuild BuildSession(const geometry::CameraRig& rig, const std::vector<Keyf
   std::vector<std::vector<int>> image_index(keyframes.size(),
                                             std::vector<int>(rig.size(), -1));
   std::vector<uint32_t> image_of_node;
+  std::vector<bool> excluded;  // by node
   uint32_t descriptor_bytes = 0;
   for (uint32_t k = 0; k < keyframes.size(); ++k) {
     for (const msg::CameraFeatures& cf : keyframes[k].features.cameras) {
@@ -146,6 +147,11 @@ SessionBuild BuildSession(const geometry::CameraRig& rig, const std::vector<Keyf
                                       : Eigen::Vector3f::Constant(kNaN));
       }
       image.first_node = static_cast<uint32_t>(image_of_node.size());
+      const std::vector<std::vector<bool>>& exclude = keyframes[k].exclude;
+      for (size_t i = 0; i < cf.count(); ++i) {
+        excluded.push_back(cf.camera_index < exclude.size() && i < exclude[cf.camera_index].size() &&
+                           exclude[cf.camera_index][i]);
+      }
       image_index[k][cf.camera_index] = static_cast<int>(images.size());
       image_of_node.insert(image_of_node.end(), cf.count(), static_cast<uint32_t>(images.size()));
       images.push_back(std::move(image));
@@ -215,6 +221,10 @@ SessionBuild BuildSession(const geometry::CameraRig& rig, const std::vector<Keyf
   for (std::vector<uint32_t>& track : members) {
     if (track.size() < 2) continue;
     ++build.stats.tracks;
+    if (std::any_of(track.begin(), track.end(), [&](uint32_t node) { return excluded[node]; })) {
+      ++build.stats.rejected_existing;
+      continue;
+    }
     std::vector<PointObservation> observations;
     for (uint32_t node : track) {
       const Image& image = images[image_of_node[node]];

@@ -30,6 +30,10 @@ struct Keyframe {
   int64_t stamp_ns = 0;
   geometry::Rigid3d map_from_body;
   msg::FeatureFrame features;
+  // Keypoints already explained by map landmarks (the localization's inliers in the map update):
+  // a track that reaches one of them is that landmark seen again, so it is not triangulated as a
+  // new one. exclude[camera_index][keypoint]; missing entries exclude nothing.
+  std::vector<std::vector<bool>> exclude;
 };
 
 struct SessionBuilderOptions {
@@ -54,6 +58,7 @@ struct SessionBuildStats {
   uint64_t rejected_parallax = 0;
   uint64_t rejected_depth = 0;
   uint64_t rejected_reprojection = 0;
+  uint64_t rejected_existing = 0;  // tracks through an excluded keypoint (Keyframe::exclude)
 };
 
 struct SessionBuild {

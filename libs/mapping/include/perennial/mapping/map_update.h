@@ -1,0 +1,174 @@
+#pragma once
+// The map update (METHOD.md "Map update", paper section III-A): a returned vehicle's sortie is
+// localized offline against the current map and added to it either as
+//  - an observation session, when the map covers the sortie's appearance: the landmarks that were
+//    inliers of the localization are marked as observed in the new session (their Z_l grows) with
+//    their inlier counts; nothing else is stored;
+//  - a rich session, when it does not: every frame of the sortie becomes a vertex posed by the
+//    offline localization (dead-reckoned by wheel odometry where it failed), new landmarks are
+//    tracked and triangulated from the keypoints that no map landmark explains, the poses and the
+//    new landmarks are refined by a bundle adjustment against the existing map held fixed, and the
+//    existing landmarks the sortie re-observed get keypoint observations of the new session.
+// The first sortie of a map that has no session yet is a rich session posed by its ground truth
+// (there is nothing to localize against).
+//
+// Every outcome is one store transaction; on any error (bad options, a rig the map was not built
+// with, an unreadable sortie, nothing to triangulate) the store is left untouched.
+//
+// Summarization back to the landmark budget is not done here (the summarization library comes
+// later in the layer order): `perennial ingest` runs it after a rich session.
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <limits>
+#include <string>
+
+#include "perennial/features/extractor.h"
+#include "perennial/io/frame_slice.h"
+#include "perennial/localization/sortie_localizer.h"
+#include "perennial/map/map_store.h"
+#include "perennial/mapping/session_builder.h"
+
+namespace perennial::mapping {
+
+// The bundle adjustment of a rich session. Parameters: the body pose of every vertex and the
+// position of every new landmark; the existing landmarks are constants, so the map frame stays
+// where the earlier sessions put it. Residuals: the reprojection error (pixels, Huber loss) of
+// every keypoint observation of the session, of new and existing landmarks alike, and the
+// relative motion between consecutive vertices measured by the wheel odometry, when the sortie
+// has some: it holds stretches where the localization was lost, which only new landmarks see.
+struct AdjustmentOptions {
+  bool enabled = true;
+  // Huber scale (pixels): quadratic up to about 1.5 sigma of the 0.6 px simulator keypoint noise
+  // and of good real corners, linear beyond, so one mismatched keypoint cannot drag a pose.
+  double huber_px = 1.0;
+  int max_iterations = 50;
+  // Standard deviation of the odometry's relative motion between two frames. The simulated wheel
+  // odometry has a 1 % scale error per traversal and 2 % speed noise per 20 ms measurement (about
+  // 1 % over the 80 ms between frames), so 2 % of the distance plus 5 mm bounds it; its yaw drift
+  // (0.05 deg/s bias, 0.3 deg/s noise) is below 0.01 degrees per frame, and 0.05 degrees also
+  // covers the roll and pitch a planar odometry does not measure on gentle slopes.
+  double odometry_translation_sigma_m = 0.005;
+  double odometry_translation_sigma_fraction = 0.02;
+  double odometry_rotation_sigma_deg = 0.05;
+  bool use_odometry = true;
+
+  bool Check(std::string* why) const;
+};
+
+struct UpdateOptions {
+  // Translation RMS between the odometry prior and the refined pose above which the map does not
+  // cover the sortie (the paper's 10 cm, an upper bound of the localization precision with this
+  // sensor suite).
+  double threshold_m = 0.10;
+  // A sortie lost for more than a tenth of its frames is not covered either, whatever the RMS of
+  // the frames that did localize: the RMS is measured on the localized frames only, and a map
+  // that loses the vehicle every few seconds lacks landmarks of that appearance. 0.9 leaves room
+  // for the odd frame lost to motion blur or an occlusion.
+  double min_localized_fraction = 0.9;
+  // The offline localization. Offline there is no downlink to budget, so every candidate is used:
+  // Omega(f_0, 1.0), the paper's reference policy (see OfflineLocalizationOptions). The decision is
+  // then about the map's coverage, not about the online selection.
+  localization::SortieLocalizerOptions localization = OfflineLocalizationOptions();
+  // Features for sorties that carry images instead of /features.
+  features::ExtractorOptions extractor;
+  SessionBuilderOptions session;
+  AdjustmentOptions adjustment;
+  // The frames of the sortie to use (all by default).
+  io::FrameSlice frames;
+  // Session name; empty: the sortie file's stem.
+  std::string session_name;
+  bool show_progress = true;
+
+  static localization::SortieLocalizerOptions OfflineLocalizationOptions();
+
+  bool Check(std::string* why) const;
+};
+
+enum class UpdateKind : int32_t {
+  kFirst = 0,        // a rich session from ground truth on a map without sessions
+  kRich = 1,         // not covered: a rich session
+  kObservation = 2,  // covered: an observation session
+};
+
+// "first", "rich", "observation".
+std::string_view UpdateKindName(UpdateKind kind);
+
+// The coverage decision and what it was made from.
+struct UpdateDecision {
+  UpdateKind kind = UpdateKind::kRich;
+  double rms_prior_m = 0.0;  // NaN when no tracking iteration localized
+  double rms_gt_m = 0.0;     // NaN without ground truth (not used for the decision)
+  double localized_fraction = 0.0;
+  size_t iterations = 0;
+  double threshold_m = 0.0;
+  double min_localized_fraction = 0.0;
+  std::string reason;  // one line, e.g. "rms_prior 0.153 m > threshold 0.100 m"
+
+  map::SessionKind session_kind() const {
+    return kind == UpdateKind::kObservation ? map::SessionKind::kObservation : map::SessionKind::kRich;
+  }
+  // The JSON text stored in SessionInfo::decision.
+  std::string ToJson() const;
+};
+
+// Observation session when the sortie was localized in at least min_localized_fraction of its
+// iterations with rms_prior_m at most threshold_m; rich otherwise (also when rms_prior is NaN:
+// no tracking iteration localized). Never returns kFirst. Throws InputError for options that do
+// not Check.
+UpdateDecision Decide(const localization::SortieLocalization& localization, const UpdateOptions& options);
+
+struct AdjustmentSummary {
+  bool ran = false;
+  std::string message;  // Ceres's termination message, or why it did not run
+  int iterations = 0;
+  size_t residuals_existing = 0;  // reprojection residuals of existing (fixed) landmarks
+  size_t residuals_new = 0;       // of new landmarks
+  size_t residuals_odometry = 0;
+  double initial_rms_px = 0.0;  // reprojection RMS over all observations, before and after
+  double final_rms_px = 0.0;
+  double max_vertex_shift_m = 0.0;  // largest change of a vertex position
+  // The re-check after the adjustment: observations beyond the triangulation's reprojection bound
+  // are dropped, and new landmarks left with fewer than 2 observations or failing the depth
+  // bounds with them.
+  size_t dropped_observations = 0;
+  size_t dropped_landmarks = 0;
+  double seconds = 0.0;
+};
+
+struct UpdateResult {
+  UpdateDecision decision;
+  map::SessionId session;
+  map::MapVersion version = 0;
+  size_t vertices_added = 0;
+  size_t landmarks_added = 0;
+  size_t landmarks_reobserved = 0;  // existing landmarks with observations (rich) or marks (observation)
+  size_t observations_added = 0;    // keypoint observations of the new session
+  size_t landmarks_total = 0;       // in the map after the update
+  SessionBuildStats build;
+  AdjustmentSummary adjustment;
+  // Rich sessions of sorties with ground truth: RMS of the vertex positions against it, as the
+  // localization left them (dead-reckoned where lost) and after the adjustment. NaN otherwise.
+  double vertices_rms_gt_before_m = std::numeric_limits<double>::quiet_NaN();
+  double vertices_rms_gt_m = std::numeric_limits<double>::quiet_NaN();
+  double localize_seconds = 0.0;
+  double build_seconds = 0.0;  // features, tracks, triangulation
+  double commit_seconds = 0.0;
+  double seconds = 0.0;
+};
+
+// Updates the map in `store` (opened for writing) with the sortie at `sortie`: reads it (features
+// extracted when it has images), checks its rig against the map (localization::CheckSortieRig),
+// localizes it offline, decides, and commits one session. A store without sessions gets the first
+// session from the sortie's ground truth. Throws InputError for options that do not Check, a
+// sortie that cannot be read (the reader's errors), a rig the map was not built with, a first
+// sortie without ground truth, a rich session from which no landmark can be triangulated, or a
+// rich session none of whose frames could be placed in the map; the store is untouched then.
+UpdateResult UpdateMap(map::MapStore& store, const std::filesystem::path& sortie, const UpdateOptions& options = {});
+
+// The same on a map file: an existing one is opened for writing; a missing one is created, with
+// the first session, only once that session is built (no file is left behind on error).
+UpdateResult UpdateMapFile(const std::filesystem::path& map, const std::filesystem::path& sortie,
+                           const UpdateOptions& options = {});
+
+}  // namespace perennial::mapping

@@ -1,0 +1,380 @@
+#include "perennial/mapping/map_update.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <set>
+#include <variant>
+
+#include "perennial/common/error.h"
+#include "perennial/common/progress.h"
+#include "perennial/features/sortie_features.h"
+#include "perennial/io/rig_conversion.h"
+#include "perennial/io/sortie.h"
+#include "perennial/localization/prior.h"
+#include "session_adjustment.h"
+
+namespace perennial::mapping {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+nlohmann::json OrNull(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+std::string Fixed(double v, int digits = 3) {
+  if (!std::isfinite(v)) return "n/a";
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), "%.*f", digits, v);
+  return buffer;
+}
+
+// A session ready to commit.
+struct Prepared {
+  UpdateResult result;
+  std::variant<map::RichSessionInput, map::ObservationSessionInput> input;
+};
+
+// map_from_body of every frame of the localized sortie, nullopt for frames that cannot be placed:
+// the loop's pose (refined, or dead-reckoned once it had one), and for the frames before its first
+// pose (a global relocalization that failed) the first pose moved back by the odometry.
+std::vector<std::optional<geometry::Rigid3d>> FramePoses(const localization::SortieLocalization& run,
+                                                         const io::Sortie& sortie) {
+  std::vector<std::optional<geometry::Rigid3d>> poses(run.iterations.size());
+  bool known = false;
+  std::optional<size_t> first_known;
+  for (size_t k = 0; k < run.iterations.size(); ++k) {
+    const localization::IterationResult& r = run.iterations[k].result;
+    // A failed relocalization without a pose to start from returns identity, which means unknown.
+    known = r.localized || known || (k == 0 && !r.relocalization);
+    if (known) {
+      poses[k] = r.map_from_body;
+      if (!first_known) first_known = k;
+    }
+  }
+  if (first_known && *first_known > 0 && !sortie.odometry.empty()) {
+    const localization::OdometryIntegrator odometry(sortie.odometry);
+    const size_t f = *first_known;
+    const int64_t f_ns = run.iterations[f].result.stamp_ns;
+    for (size_t k = 0; k < f; ++k) {
+      // Motion(k, f) = body(k)_from_body(f).
+      if (const auto motion = odometry.Motion(run.iterations[k].result.stamp_ns, f_ns)) {
+        poses[k] = *poses[f] * motion->Inverse();
+      }
+    }
+  }
+  return poses;
+}
+
+const msg::CameraFeatures* FindCamera(const msg::FeatureFrame& frame, uint32_t camera_index) {
+  for (const msg::CameraFeatures& c : frame.cameras) {
+    if (c.camera_index == camera_index) return &c;
+  }
+  return nullptr;
+}
+
+void AddRigCondition(const io::Sortie& sortie, map::SessionInfo* info) {
+  info->conditions[std::string(io::kRigCondition)] = io::RigLayout(sortie.rig_message);
+}
+
+// RMS of the vertex positions against the sortie's ground truth; NaN without it.
+double VerticesRmsGt(const io::Sortie& sortie, const std::vector<map::NewVertex>& vertices) {
+  double sum = 0.0;
+  size_t n = 0;
+  for (const map::NewVertex& v : vertices) {
+    if (const auto gt = sortie.GroundTruthAt(v.stamp_ns)) {
+      sum += (gt->translation - v.map_from_body.translation).squaredNorm();
+      ++n;
+    }
+  }
+  return n == 0 ? std::numeric_limits<double>::quiet_NaN() : std::sqrt(sum / static_cast<double>(n));
+}
+
+std::string SessionName(const std::filesystem::path& sortie, const UpdateOptions& options) {
+  return options.session_name.empty() ? sortie.stem().string() : options.session_name;
+}
+
+// The first session: ground-truth poses, nothing to localize against.
+Prepared PrepareFirst(const io::Sortie& sortie, const std::filesystem::path& path, const UpdateOptions& options) {
+  Prepared p;
+  UpdateResult& result = p.result;
+  result.decision.kind = UpdateKind::kFirst;
+  result.decision.rms_prior_m = std::numeric_limits<double>::quiet_NaN();
+  result.decision.rms_gt_m = std::numeric_limits<double>::quiet_NaN();
+  result.decision.iterations = sortie.frames.size();
+  result.decision.threshold_m = options.threshold_m;
+  result.decision.min_localized_fraction = options.min_localized_fraction;
+  result.decision.reason = "first session: the map has no session yet; posed by the sortie's ground truth";
+  const auto start = Clock::now();
+  const std::vector<Keyframe> keyframes = GroundTruthKeyframes(sortie);
+  Progress progress("build session " + SessionName(path, options), 0, options.show_progress);
+  SessionBuild build = BuildSession(sortie.rig, keyframes, SessionName(path, options), options.session);
+  progress.Finish();
+  if (build.input.landmarks.empty()) {
+    throw InputError(path.string() + ": no landmark could be triangulated from " + std::to_string(keyframes.size()) +
+                     " frames");
+  }
+  result.build_seconds = Seconds(start);
+  result.build = build.stats;
+  AddRigCondition(sortie, &build.input.session);
+  build.input.session.decision = result.decision.ToJson();
+  p.input = std::move(build.input);
+  return p;
+}
+
+Prepared PrepareUpdate(const map::Map& map, io::Sortie& sortie, const std::filesystem::path& path,
+                       const UpdateOptions& options) {
+  Prepared p;
+  UpdateResult& result = p.result;
+  const std::string name = SessionName(path, options);
+  auto start = Clock::now();
+  localization::SortieLocalizerOptions localization = options.localization;
+  localization.show_progress = options.show_progress;
+  const localization::SortieLocalization run = localization::LocalizeSortie(map, sortie, localization);
+  result.localize_seconds = Seconds(start);
+  result.decision = Decide(run, options);
+
+  if (result.decision.kind == UpdateKind::kObservation) {
+    map::ObservationSessionInput input;
+    input.session.name = name;
+    input.session.start_ns = sortie.frames.front().stamp_ns;
+    input.session.end_ns = sortie.frames.back().stamp_ns;
+    for (const auto& [landmark, count] : run.observed_counts) {
+      input.marks.push_back({map.landmarks()[landmark].id, count});
+    }
+    result.landmarks_reobserved = input.marks.size();
+    AddRigCondition(sortie, &input.session);
+    input.session.decision = result.decision.ToJson();
+    p.input = std::move(input);
+    return p;
+  }
+
+  // ---- rich session: keyframes posed by the localization, the inliers excluded from new tracks
+  start = Clock::now();
+  const std::vector<std::optional<geometry::Rigid3d>> poses = FramePoses(run, sortie);
+  std::vector<Keyframe> keyframes;
+  std::vector<map::NewObservation> existing;
+  for (size_t k = 0; k < run.iterations.size(); ++k) {
+    if (!poses[k]) continue;
+    const localization::IterationResult& r = run.iterations[k].result;
+    const io::SortieFrame& frame = sortie.frames[k];
+    Keyframe keyframe{frame.stamp_ns, *poses[k], frame.features, {}};
+    if (r.localized) {
+      keyframe.exclude.resize(sortie.rig.size());
+      std::set<std::pair<uint32_t, uint32_t>> used;  // (camera, keypoint): one landmark each
+      for (const localization::KeypointObservation& o : r.keypoint_observations) {
+        const msg::CameraFeatures* camera = FindCamera(frame.features, o.camera);
+        if (camera == nullptr || o.keypoint >= camera->count() || !used.insert({o.camera, o.keypoint}).second) continue;
+        std::vector<bool>& mask = keyframe.exclude[o.camera];
+        mask.resize(camera->count(), false);
+        mask[o.keypoint] = true;
+        map::NewObservation observation;
+        observation.vertex = static_cast<uint32_t>(keyframes.size());
+        observation.camera = map::CameraIndex(static_cast<int32_t>(o.camera));
+        observation.keypoint = o.keypoint;
+        observation.x = camera->x[o.keypoint];
+        observation.y = camera->y[o.keypoint];
+        observation.landmark = map::LandmarkRef::Existing(map.landmarks()[o.landmark].id);
+        existing.push_back(observation);
+      }
+    }
+    keyframes.push_back(std::move(keyframe));
+  }
+  if (keyframes.empty()) {
+    throw InputError(path.string() + ": none of its " + std::to_string(sortie.frames.size()) +
+                     " frames could be placed in the map (no localization succeeded and no ground truth to start from)");
+  }
+  SessionBuild build;
+  {
+    Progress progress("build session " + name, 0, options.show_progress);
+    build = BuildSession(sortie.rig, keyframes, name, options.session);
+    progress.Finish();
+  }
+  result.build = build.stats;
+  map::RichSessionInput& input = build.input;
+  input.observations.insert(input.observations.end(), existing.begin(), existing.end());
+  result.build_seconds = Seconds(start);
+  result.vertices_rms_gt_before_m = VerticesRmsGt(sortie, input.vertices);
+  {
+    Progress progress("adjust session " + name, 0, options.show_progress);
+    result.adjustment = AdjustSession(sortie.rig, map, sortie.odometry, options.adjustment, &input);
+    RecheckSession(sortie.rig, map, options.session.triangulation, &input, &result.adjustment);
+    progress.Finish();
+  }
+  result.vertices_rms_gt_m = VerticesRmsGt(sortie, input.vertices);
+  if (input.landmarks.empty()) {
+    throw InputError(path.string() + ": the map does not cover this sortie (" + result.decision.reason +
+                     ") but no new landmark could be triangulated from its " + std::to_string(keyframes.size()) +
+                     " frames");
+  }
+  AddRigCondition(sortie, &input.session);
+  input.session.decision = result.decision.ToJson();
+  p.input = std::move(input);
+  return p;
+}
+
+Prepared Prepare(const map::Map& map, const std::filesystem::path& path, const UpdateOptions& options) {
+  std::string why;
+  if (!options.Check(&why)) throw InputError("map update options: " + why);
+  io::Sortie sortie = io::ReadSortie(path, options.frames);
+  const bool first = map.sessions().empty();
+  // Before the features are extracted: a sortie of a rig the map does not know is refused at once.
+  if (!first) localization::CheckSortieRig(map, sortie);
+  features::ExtractSortieFeatures(&sortie, options.extractor, options.show_progress);
+  return first ? PrepareFirst(sortie, path, options) : PrepareUpdate(map, sortie, path, options);
+}
+
+void Commit(map::MapStore& store, Prepared& prepared, bool show_progress) {
+  UpdateResult& result = prepared.result;
+  const auto start = Clock::now();
+  Progress progress("commit session", 0, show_progress);
+  map::WriteOptions write;
+  write.progress = [&progress](const map::WriteProgress& w) { progress.Update(w.done); };
+  if (auto* rich = std::get_if<map::RichSessionInput>(&prepared.input)) {
+    const map::RichSessionIds ids = store.AddRichSession(*rich, write);
+    result.session = ids.session;
+    result.version = ids.version;
+    result.vertices_added = rich->vertices.size();
+    result.landmarks_added = rich->landmarks.size();
+    result.observations_added = rich->observations.size();
+    std::set<int64_t> reobserved;
+    for (const map::NewObservation& o : rich->observations) {
+      if (!o.landmark.is_new()) reobserved.insert(o.landmark.existing_id().value());
+    }
+    result.landmarks_reobserved = reobserved.size();
+  } else {
+    const auto& observation = std::get<map::ObservationSessionInput>(prepared.input);
+    const map::ObservationSessionIds ids = store.AddObservationSession(observation, write);
+    result.session = ids.session;
+    result.version = ids.version;
+  }
+  progress.Finish();
+  result.commit_seconds = Seconds(start);
+}
+
+}  // namespace
+
+localization::SortieLocalizerOptions UpdateOptions::OfflineLocalizationOptions() {
+  localization::SortieLocalizerOptions o;
+  o.localizer.ranker.function = localization::RankingFunction::kF0;
+  o.localizer.ranker.selection.selection_ratio = 1.0;
+  return o;
+}
+
+bool UpdateOptions::Check(std::string* why) const {
+  auto fail = [why](const std::string& text) {
+    if (why != nullptr) *why = text;
+    return false;
+  };
+  if (!(threshold_m > 0.0) || !std::isfinite(threshold_m)) return fail("threshold_m must be finite and > 0");
+  if (!(min_localized_fraction >= 0.0 && min_localized_fraction <= 1.0)) {
+    return fail("min_localized_fraction must be in [0, 1]");
+  }
+  std::string inner;
+  if (!localization.Check(&inner)) return fail("localization: " + inner);
+  if (!extractor.Check(&inner)) return fail("extractor: " + inner);
+  if (!session.Check(&inner)) return fail("session builder: " + inner);
+  if (!adjustment.Check(&inner)) return fail(inner);
+  return true;
+}
+
+std::string_view UpdateKindName(UpdateKind kind) {
+  switch (kind) {
+    case UpdateKind::kFirst:
+      return "first";
+    case UpdateKind::kRich:
+      return "rich";
+    case UpdateKind::kObservation:
+      return "observation";
+  }
+  return "unknown";
+}
+
+std::string UpdateDecision::ToJson() const {
+  return nlohmann::json{{"kind", std::string(UpdateKindName(kind))},
+                        {"reason", reason},
+                        {"rms_prior_m", OrNull(rms_prior_m)},
+                        {"rms_gt_m", OrNull(rms_gt_m)},
+                        {"localized_fraction", localized_fraction},
+                        {"iterations", iterations},
+                        {"threshold_m", threshold_m},
+                        {"min_localized_fraction", min_localized_fraction}}
+      .dump();
+}
+
+UpdateDecision Decide(const localization::SortieLocalization& localization, const UpdateOptions& options) {
+  std::string why;
+  if (!options.Check(&why)) throw InputError("map update options: " + why);
+  UpdateDecision d;
+  d.rms_prior_m = localization.rms_prior_m;
+  d.rms_gt_m = localization.rms_gt_m;
+  d.localized_fraction = localization.localized_fraction();
+  d.iterations = localization.iterations.size();
+  d.threshold_m = options.threshold_m;
+  d.min_localized_fraction = options.min_localized_fraction;
+  const std::string rms = "rms_prior " + Fixed(d.rms_prior_m) + " m";
+  const std::string fraction = "localized " + Fixed(d.localized_fraction) + " of " + std::to_string(d.iterations) +
+                               " iterations";
+  if (!std::isfinite(d.rms_prior_m)) {
+    d.kind = UpdateKind::kRich;
+    d.reason = "no tracking iteration localized (" + fraction + ")";
+  } else if (d.localized_fraction < options.min_localized_fraction) {
+    d.kind = UpdateKind::kRich;
+    d.reason = fraction + " < " + Fixed(options.min_localized_fraction) + " (" + rms + ")";
+  } else if (d.rms_prior_m > options.threshold_m) {
+    d.kind = UpdateKind::kRich;
+    d.reason = rms + " > threshold " + Fixed(options.threshold_m) + " m (" + fraction + ")";
+  } else {
+    d.kind = UpdateKind::kObservation;
+    d.reason = rms + " <= threshold " + Fixed(options.threshold_m) + " m, " + fraction;
+  }
+  return d;
+}
+
+UpdateResult UpdateMap(map::MapStore& store, const std::filesystem::path& sortie, const UpdateOptions& options) {
+  const auto start = Clock::now();
+  if (store.read_only()) throw InputError("map " + store.path().string() + " is open read-only: cannot update it");
+  map::Map map = [&] {
+    Progress progress("load " + store.path().filename().string(), 0, options.show_progress);
+    map::Map loaded = store.Load();
+    progress.Finish();
+    return loaded;
+  }();
+  Prepared prepared = Prepare(map, sortie, options);
+  Commit(store, prepared, options.show_progress);
+  // Nothing else writes the store (it is the single writer), so the count is the loaded one plus the new.
+  prepared.result.landmarks_total = map.landmarks().size() + prepared.result.landmarks_added;
+  prepared.result.seconds = Seconds(start);
+  return prepared.result;
+}
+
+UpdateResult UpdateMapFile(const std::filesystem::path& map_path, const std::filesystem::path& sortie,
+                           const UpdateOptions& options) {
+  if (std::filesystem::exists(map_path)) {
+    map::MapStore store = map::MapStore::Open(map_path, map::OpenMode::kOpenExisting);
+    return UpdateMap(store, sortie, options);
+  }
+  const auto start = Clock::now();
+  Prepared prepared = Prepare(map::Map(), sortie, options);
+  try {
+    map::MapStore store = map::MapStore::Open(map_path, map::OpenMode::kCreate);
+    Commit(store, prepared, options.show_progress);
+    prepared.result.landmarks_total = prepared.result.landmarks_added;
+  } catch (...) {
+    // The new file holds nothing useful: leave no half-made map behind.
+    std::error_code ignored;
+    for (const char* suffix : {"", "-wal", "-shm"}) {
+      std::filesystem::remove(map_path.string() + suffix, ignored);
+    }
+    throw;
+  }
+  prepared.result.seconds = Seconds(start);
+  return prepared.result;
+}
+
+}  // namespace perennial::mapping

@@ -1,0 +1,560 @@
+// The map update on the simulator's quick scenario (a midday, an afternoon and a night traversal of
+// one street): the first sortie makes a new map, a sortie in similar light is an observation
+// session, the night sortie a rich session that the night then localizes against; bad input leaves
+// the store untouched. Plus the decision rule on its own and `perennial ingest`.
+#include "perennial/mapping/map_update.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <string>
+
+#include "perennial/common/error.h"
+#include "perennial/io/recording.h"
+#include "perennial/io/rig_conversion.h"
+#include "perennial/io/sortie.h"
+#include "perennial/map/invariants.h"
+#include "perennial/map/map_store.h"
+#include "perennial/testing/command.h"
+#include "perennial/testing/data.h"
+
+namespace perennial::mapping {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using testing::RunCommand;
+using testing::ShellQuote;
+
+// ---- the decision rule
+
+localization::SortieLocalization FakeRun(size_t iterations, size_t localized, double rms_prior_m) {
+  localization::SortieLocalization run;
+  run.iterations.resize(iterations);
+  run.localized = localized;
+  run.rms_prior_m = rms_prior_m;
+  run.rms_gt_m = std::numeric_limits<double>::quiet_NaN();
+  return run;
+}
+
+TEST(Decide, CoveredSortiesAreObservationSessions) {
+  const UpdateOptions options;
+  const UpdateDecision d = Decide(FakeRun(100, 100, 0.04), options);
+  EXPECT_EQ(d.kind, UpdateKind::kObservation) << d.reason;
+  EXPECT_EQ(d.session_kind(), map::SessionKind::kObservation);
+  EXPECT_DOUBLE_EQ(d.rms_prior_m, 0.04);
+  EXPECT_DOUBLE_EQ(d.localized_fraction, 1.0);
+  EXPECT_DOUBLE_EQ(d.threshold_m, 0.10);
+  // At the threshold itself the map still covers the sortie ("above the threshold" is rich).
+  EXPECT_EQ(Decide(FakeRun(100, 95, 0.10), options).kind, UpdateKind::kObservation);
+}
+
+TEST(Decide, ImpreciseLostOrUnlocalizedSortiesAreRich) {
+  const UpdateOptions options;
+  const UpdateDecision imprecise = Decide(FakeRun(100, 100, 0.1001), options);
+  EXPECT_EQ(imprecise.kind, UpdateKind::kRich);
+  EXPECT_NE(imprecise.reason.find("threshold"), std::string::npos) << imprecise.reason;
+  // Precise where it localized, but lost in a fifth of the frames.
+  const UpdateDecision lost = Decide(FakeRun(100, 80, 0.02), options);
+  EXPECT_EQ(lost.kind, UpdateKind::kRich);
+  EXPECT_DOUBLE_EQ(lost.localized_fraction, 0.8);
+  EXPECT_EQ(Decide(FakeRun(100, 0, std::numeric_limits<double>::quiet_NaN()), options).kind, UpdateKind::kRich);
+  EXPECT_EQ(Decide(FakeRun(0, 0, std::numeric_limits<double>::quiet_NaN()), options).kind, UpdateKind::kRich);
+
+  UpdateOptions loose;
+  loose.threshold_m = 0.2;
+  loose.min_localized_fraction = 0.5;
+  EXPECT_EQ(Decide(FakeRun(100, 80, 0.15), loose).kind, UpdateKind::kObservation);
+}
+
+TEST(Decide, TheDecisionIsRecordedAsJson) {
+  const UpdateDecision d = Decide(FakeRun(50, 40, 0.3), UpdateOptions{});
+  const json j = json::parse(d.ToJson());
+  EXPECT_EQ(j.at("kind"), "rich");
+  EXPECT_DOUBLE_EQ(j.at("rms_prior_m").get<double>(), 0.3);
+  EXPECT_DOUBLE_EQ(j.at("localized_fraction").get<double>(), 0.8);
+  EXPECT_EQ(j.at("iterations"), 50);
+  EXPECT_TRUE(j.at("rms_gt_m").is_null());
+  EXPECT_EQ(j.at("reason"), d.reason);
+}
+
+TEST(Decide, BadOptionsAreRefused) {
+  std::string why;
+  UpdateOptions o;
+  EXPECT_TRUE(o.Check(&why)) << why;
+  o.threshold_m = 0.0;
+  EXPECT_FALSE(o.Check(&why));
+  EXPECT_NE(why.find("threshold_m"), std::string::npos);
+  EXPECT_THROW(Decide(FakeRun(10, 10, 0.01), o), InputError);
+  o = UpdateOptions{};
+  o.min_localized_fraction = 1.5;
+  EXPECT_FALSE(o.Check(&why));
+  o = UpdateOptions{};
+  o.adjustment.huber_px = -1.0;
+  EXPECT_FALSE(o.Check(&why));
+  EXPECT_NE(why.find("huber_px"), std::string::npos);
+}
+
+TEST(Decide, OfflineLocalizationUsesEveryCandidate) {
+  const localization::SortieLocalizerOptions o = UpdateOptions::OfflineLocalizationOptions();
+  EXPECT_EQ(o.localizer.ranker.function, localization::RankingFunction::kF0);
+  EXPECT_DOUBLE_EQ(o.localizer.ranker.selection.selection_ratio, 1.0);
+}
+
+// ---- the update on simulated sorties
+
+std::string FileBytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+map::Map LoadMap(const fs::path& path) {
+  return map::MapStore::Open(path, map::OpenMode::kReadOnly).Load();
+}
+
+UpdateOptions QuietOptions() {
+  UpdateOptions o;
+  o.show_progress = false;
+  return o;
+}
+
+// The quick scenario, simulated once per suite.
+class Simulated : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new fs::path(fs::temp_directory_path() / ("perennial_map_update_" + std::to_string(::getpid())));
+    fs::remove_all(*dir_);
+    fs::create_directories(*dir_);
+    const auto sim = RunCommand(ShellQuote(testing::PerennialBin().string()) +
+                                " simulate --scenario quick --seed 1 --quiet --out " + ShellQuote((*dir_ / "sim").string()));
+    simulated_ = sim.exit_code == 0;
+    ASSERT_EQ(sim.exit_code, 0) << sim.err;
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*dir_);
+    delete dir_;
+    dir_ = nullptr;
+  }
+  void SetUp() override {
+    if (!simulated_) GTEST_SKIP() << "the simulation failed";
+  }
+  static fs::path Sortie(const std::string& prefix) {
+    for (const auto& e : fs::directory_iterator(*dir_ / "sim")) {
+      if (e.path().filename().string().rfind(prefix, 0) == 0) return e.path();
+    }
+    return {};
+  }
+  // A small map of the first 40 midday frames (about 40 m of the street).
+  static fs::path SmallMap(const std::string& name) {
+    UpdateOptions options = QuietOptions();
+    options.frames = io::ParseFrameSlice("0:40");
+    const fs::path path = *dir_ / name;
+    UpdateMapFile(path, Sortie("sortie_00"), options);
+    return path;
+  }
+  static fs::path* dir_;
+  static bool simulated_;
+};
+fs::path* Simulated::dir_ = nullptr;
+bool Simulated::simulated_ = false;
+
+// The sequence midday (first), afternoon (observation), dusk at a 2 cm threshold (rich), night
+// (rich), and the night on a copy of the daylight map, run once per suite.
+class MapUpdate : public Simulated {
+ protected:
+  static void SetUpTestSuite() {
+    Simulated::SetUpTestSuite();
+    if (!simulated_) return;
+    state_ = new State;
+    State& s = *state_;
+    s.map_path = *dir_ / "map.db";
+    const UpdateOptions options = QuietOptions();
+    s.first = UpdateMapFile(s.map_path, Sortie("sortie_00"), options);
+    s.after_first = LoadMap(s.map_path);
+    s.afternoon = UpdateMapFile(s.map_path, Sortie("sortie_01"), options);
+    s.after_afternoon = LoadMap(s.map_path);
+    // The night, added to a map of daylight only: not one frame localizes, so the session is
+    // posed by dead-reckoning from the depot's fix and held to the map by nothing but that.
+    fs::copy_file(s.map_path, *dir_ / "daylight.db");
+    s.lost_night = UpdateMapFile(*dir_ / "daylight.db", Sortie("sortie_04"), options);
+    s.lost_night_map = LoadMap(*dir_ / "daylight.db");
+    // Dusk is covered at the paper's 10 cm; at a stricter 2 cm it becomes a rich session that
+    // re-observes the daylight landmarks it localized with, like the paper's rich sessions at
+    // dusk (17:15 to 17:43) that bridge day and night.
+    UpdateOptions strict = options;
+    strict.threshold_m = 0.02;
+    s.dusk = UpdateMapFile(s.map_path, Sortie("sortie_03"), strict);
+    s.after_dusk = LoadMap(s.map_path);
+    s.night = UpdateMapFile(s.map_path, Sortie("sortie_04"), options);
+    s.after_night = LoadMap(s.map_path);
+    const io::Sortie night = io::ReadSortie(Sortie("sortie_04"), {});
+    localization::SortieLocalizerOptions localize = options.localization;
+    localize.show_progress = false;
+    s.night_again = localization::LocalizeSortie(s.after_night, night, localize);
+    std::printf("first: %zu vertices, %zu landmarks (%.1f s)\n", s.first.vertices_added, s.first.landmarks_added,
+                s.first.seconds);
+    Print("afternoon", s.afternoon);
+    Print("lost night", s.lost_night);
+    Print("dusk (2 cm)", s.dusk);
+    Print("night", s.night);
+    std::printf("night again: rms_prior %.4f m, localized %.3f, rms_gt %.4f m\n", s.night_again.rms_prior_m,
+                s.night_again.localized_fraction(), s.night_again.rms_gt_m);
+  }
+  static void Print(const char* what, const UpdateResult& r) {
+    const AdjustmentSummary& a = r.adjustment;
+    std::printf(
+        "%s: %s, rms_prior %.4f m, rms_gt %.4f m, localized %.3f; +%zu landmarks, %zu re-observed, %zu marks; adjustment %.3f -> "
+        "%.3f px in %d iterations (%zu existing, %zu new, %zu odometry residuals), vertices vs ground truth %.4f -> "
+        "%.4f m, dropped %zu observations / %zu landmarks; %.1f s (localize %.1f, build %.1f, adjust %.1f, commit "
+        "%.2f)\n",
+        what, std::string(UpdateKindName(r.decision.kind)).c_str(), r.decision.rms_prior_m, r.decision.rms_gt_m,
+        r.decision.localized_fraction, r.landmarks_added, r.landmarks_reobserved,
+        r.decision.kind == UpdateKind::kObservation ? r.landmarks_reobserved : size_t{0}, a.initial_rms_px,
+        a.final_rms_px, a.iterations, a.residuals_existing, a.residuals_new, a.residuals_odometry,
+        r.vertices_rms_gt_before_m, r.vertices_rms_gt_m, a.dropped_observations, a.dropped_landmarks, r.seconds,
+        r.localize_seconds, r.build_seconds, a.seconds, r.commit_seconds);
+  }
+  static void TearDownTestSuite() {
+    delete state_;
+    state_ = nullptr;
+    Simulated::TearDownTestSuite();
+  }
+  void SetUp() override {
+    if (state_ == nullptr || state_->after_night.sessions().size() != 4) GTEST_SKIP() << "the suite's set-up failed";
+  }
+
+  struct State {
+    fs::path map_path;
+    UpdateResult first, afternoon, lost_night, dusk, night;
+    map::Map after_first, after_afternoon, lost_night_map, after_dusk, after_night;
+    localization::SortieLocalization night_again;
+  };
+  static State* state_;
+};
+MapUpdate::State* MapUpdate::state_ = nullptr;
+
+TEST_F(MapUpdate, TheFirstSortieMakesANewMapFromItsGroundTruth) {
+  const State& s = *state_;
+  EXPECT_EQ(s.first.decision.kind, UpdateKind::kFirst);
+  const map::Map& m = s.after_first;
+  ASSERT_EQ(m.sessions().size(), 1u);
+  const map::Session& session = m.sessions()[0];
+  EXPECT_EQ(session.kind, map::SessionKind::kRich);
+  EXPECT_EQ(session.name, Sortie("sortie_00").stem().string());
+  EXPECT_EQ(json::parse(session.decision).at("kind"), "first");
+  const io::Sortie sortie = io::ReadSortie(Sortie("sortie_00"), {});
+  EXPECT_EQ(session.conditions.at(std::string(io::kRigCondition)), io::RigLayout(sortie.rig_message));
+  EXPECT_EQ(m.vertices().size(), sortie.frames.size());
+  EXPECT_EQ(s.first.vertices_added, sortie.frames.size());
+  EXPECT_GT(m.landmarks().size(), 100u);
+  EXPECT_EQ(s.first.landmarks_total, m.landmarks().size());
+  // Ground-truth poses: the vertices are where the vehicle was.
+  for (size_t k = 0; k < m.vertices().size(); ++k) {
+    const auto gt = sortie.GroundTruthAt(m.vertices()[k].stamp_ns);
+    ASSERT_TRUE(gt);
+    EXPECT_LT((gt->translation - m.vertices()[k].map_from_body.translation).norm(), 1e-6);
+  }
+}
+
+TEST_F(MapUpdate, ASortieInSimilarLightIsAnObservationSession) {
+  const State& s = *state_;
+  ASSERT_EQ(s.afternoon.decision.kind, UpdateKind::kObservation) << s.afternoon.decision.reason;
+  EXPECT_LE(s.afternoon.decision.rms_prior_m, 0.10);
+  const map::Map& before = s.after_first;
+  const map::Map& after = s.after_afternoon;
+  // Nothing but the session and its marks.
+  EXPECT_EQ(after.landmarks().size(), before.landmarks().size());
+  EXPECT_EQ(after.vertices().size(), before.vertices().size());
+  EXPECT_EQ(after.observations().size(), before.observations().size());
+  EXPECT_EQ(s.afternoon.landmarks_added, 0u);
+  EXPECT_EQ(s.afternoon.version, before.version() + 1);
+  ASSERT_EQ(after.sessions().size(), 2u);
+  const map::Session* session = after.FindSession(s.afternoon.session);
+  ASSERT_NE(session, nullptr);
+  EXPECT_EQ(session->kind, map::SessionKind::kObservation);
+  EXPECT_EQ(json::parse(session->decision).at("kind"), "observation");
+  ASSERT_GT(after.marks().size(), 0u);
+  EXPECT_EQ(after.marks().size(), s.afternoon.landmarks_reobserved);
+  // Z_l of every marked landmark grew by the new session; the others did not change.
+  std::set<int64_t> marked;
+  for (const map::ObservationMark& mark : after.marks()) {
+    EXPECT_EQ(mark.session, s.afternoon.session);
+    EXPECT_GE(mark.count, 1u);
+    marked.insert(mark.landmark.value());
+  }
+  for (uint32_t i = 0; i < after.landmarks().size(); ++i) {
+    const auto z = after.SessionsObserving(i);
+    const auto z_before = before.SessionsObserving(before.LandmarkIndex(after.landmarks()[i].id));
+    const bool is_marked = marked.count(after.landmarks()[i].id.value()) > 0;
+    EXPECT_EQ(z.size(), z_before.size() + (is_marked ? 1 : 0));
+  }
+  // A well covered sortie sees a large part of the map again.
+  EXPECT_GT(marked.size(), after.landmarks().size() / 4);
+}
+
+TEST_F(MapUpdate, TheNightSortieIsARichSessionThatReobservesTheMap) {
+  const State& s = *state_;
+  ASSERT_EQ(s.night.decision.kind, UpdateKind::kRich) << s.night.decision.reason;
+  const map::Map& before = s.after_dusk;
+  const map::Map& after = s.after_night;
+  map::CheckInvariants(after);
+  const io::Sortie sortie = io::ReadSortie(Sortie("sortie_04"), {});
+  EXPECT_EQ(s.night.vertices_added, sortie.frames.size());
+  EXPECT_EQ(after.vertices().size(), before.vertices().size() + s.night.vertices_added);
+  EXPECT_GT(s.night.landmarks_added, 0u);
+  EXPECT_EQ(after.landmarks().size(), before.landmarks().size() + s.night.landmarks_added);
+  EXPECT_EQ(s.night.landmarks_total, after.landmarks().size());
+  const map::Session* session = after.FindSession(s.night.session);
+  ASSERT_NE(session, nullptr);
+  EXPECT_EQ(session->kind, map::SessionKind::kRich);
+  const json decision = json::parse(session->decision);
+  EXPECT_EQ(decision.at("kind"), "rich");
+  EXPECT_EQ(session->conditions.at(std::string(io::kRigCondition)), io::RigLayout(sortie.rig_message));
+
+  // Existing landmarks seen again have observations of the new session (their Z_l holds it), and
+  // they did not move: the adjustment holds the map fixed.
+  ASSERT_GT(s.night.landmarks_reobserved, 0u);
+  size_t reobserved = 0;
+  for (uint32_t i = 0; i < after.landmarks().size(); ++i) {
+    const map::Landmark& l = after.landmarks()[i];
+    if (l.created_by == s.night.session) continue;
+    const map::Landmark* old = before.FindLandmark(l.id);
+    ASSERT_NE(old, nullptr);
+    EXPECT_EQ(l.position_in_map, old->position_in_map);
+    const auto z = after.SessionsObserving(i);
+    if (std::find(z.begin(), z.end(), s.night.session) != z.end()) ++reobserved;
+  }
+  EXPECT_EQ(reobserved, s.night.landmarks_reobserved);
+
+  EXPECT_GT(s.night.adjustment.residuals_existing, 0u);
+  // Every stored observation of the session passes the triangulation's reprojection bound.
+  const TriangulationOptions triangulation;
+  for (const map::Observation& o : after.observations()) {
+    const map::Vertex* v = after.FindVertex(o.vertex);
+    ASSERT_NE(v, nullptr);
+    if (v->session != s.night.session) continue;
+    const geometry::RigCamera& camera = sortie.rig.at(static_cast<size_t>(o.camera.value()));
+    const Eigen::Vector3d in_camera = (v->map_from_body * camera.body_from_camera).Inverse() *
+                                      after.FindLandmark(o.landmark)->position_in_map;
+    const geometry::Projection p = camera.camera.Project(in_camera);
+    ASSERT_TRUE(p.pixel.allFinite());
+    EXPECT_LE((p.pixel - Eigen::Vector2d(o.x, o.y)).norm(), triangulation.max_reprojection_px + 1e-6);
+  }
+}
+
+TEST_F(MapUpdate, AStricterThresholdMakesTheDuskARichSession) {
+  const State& s = *state_;
+  ASSERT_EQ(s.dusk.decision.kind, UpdateKind::kRich) << s.dusk.decision.reason;
+  EXPECT_GT(s.dusk.decision.rms_prior_m, 0.02);
+  EXPECT_DOUBLE_EQ(json::parse(s.after_dusk.FindSession(s.dusk.session)->decision).at("threshold_m").get<double>(),
+                   0.02);
+  EXPECT_GT(s.dusk.landmarks_added, 0u);
+  EXPECT_GT(s.dusk.landmarks_reobserved, 0u);
+  map::CheckInvariants(s.after_dusk);
+}
+
+TEST_F(MapUpdate, TheNightOfADaylightMapIsARichSessionPosedByOdometryAndItsOwnTracks) {
+  const State& s = *state_;
+  ASSERT_EQ(s.lost_night.decision.kind, UpdateKind::kRich);
+  EXPECT_LT(s.lost_night.decision.localized_fraction, 0.9);
+  EXPECT_GT(s.lost_night.landmarks_added, 0u);
+  EXPECT_EQ(s.lost_night.vertices_added, s.night.vertices_added);
+  map::CheckInvariants(s.lost_night_map);
+}
+
+// The adjustment is worth it where ground truth can tell: the vertices end closer to where the
+// vehicle was than the localization (dead-reckoned where lost) left them.
+TEST_F(MapUpdate, TheAdjustmentBringsTheVerticesCloserToTheTruth) {
+  const State& s = *state_;
+  for (const UpdateResult* r : {&s.lost_night, &s.dusk, &s.night}) {
+    const AdjustmentSummary& a = r->adjustment;
+    EXPECT_TRUE(a.ran) << a.message;
+    ASSERT_TRUE(std::isfinite(r->vertices_rms_gt_before_m));
+    EXPECT_LT(r->vertices_rms_gt_m, r->vertices_rms_gt_before_m);
+    // Huber weights down the worst keypoints, so the plain RMS over all of them can rise a little
+    // while the robust cost falls; a tenth is far more than that and far less than a diverged solve.
+    EXPECT_LE(a.final_rms_px, 1.1 * a.initial_rms_px);
+  }
+  // Anchored by the re-observed landmarks, the night's vertices reach the precision the coverage
+  // criterion asks of a localization (the paper's 10 cm), which its dead-reckoned stretches miss.
+  EXPECT_LT(s.night.vertices_rms_gt_m, UpdateOptions{}.threshold_m);
+}
+
+TEST_F(MapUpdate, AfterTheRichSessionTheNightLocalizesBetter) {
+  const State& s = *state_;
+  const UpdateDecision& before = s.night.decision;
+  const localization::SortieLocalization& again = s.night_again;
+  EXPECT_GE(again.localized_fraction(), before.localized_fraction);
+  const bool more_localized = again.localized_fraction() > before.localized_fraction + 0.01;
+  const bool more_precise = !std::isfinite(before.rms_prior_m) || again.rms_prior_m < before.rms_prior_m;
+  EXPECT_TRUE(more_localized || more_precise)
+      << "before: " << before.reason << "; after: rms " << again.rms_prior_m << " localized "
+      << again.localized_fraction();
+  // Where ground truth can tell, the poses are truly better, not only more consistent with the
+  // odometry. (The 10 cm criterion is still missed: the simulated night has 13-25 inliers per frame
+  // along the first 40 m of the street, and those frames keep the RMS above it even against the
+  // night's own landmarks; see the report of the suite's set-up.)
+  EXPECT_LT(again.rms_gt_m, before.rms_gt_m);
+}
+
+TEST_F(Simulated, ASortieOfAnotherRigIsRefusedAndTheMapIsUnchanged) {
+  const fs::path map_path = SmallMap("rig.db");
+  // A hand-written recording: the night sortie's features under a rig with a wider first camera.
+  const io::Sortie night = io::ReadSortie(Sortie("sortie_04"), io::ParseFrameSlice("0:5"));
+  msg::RigDescription rig = night.rig_message;
+  rig.cameras[0].width += 64;
+  const fs::path other = *dir_ / "other_rig.mcap";
+  {
+    io::RecordingWriter writer = io::RecordingWriter::Open(other);
+    writer.Write(io::topics::kRig, rig, "state");
+    for (const io::SortieFrame& f : night.frames) writer.Write(io::topics::kFeatures, f.features);
+    writer.Close();
+  }
+  const std::string bytes = FileBytes(map_path);
+  const map::MapVersion version = LoadMap(map_path).version();
+  try {
+    UpdateMapFile(map_path, other, QuietOptions());
+    ADD_FAILURE() << "a sortie of another rig was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("rig"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("other_rig.mcap"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(FileBytes(map_path) == bytes) << "the map file changed";
+  EXPECT_EQ(map::MapStore::Open(map_path, map::OpenMode::kReadOnly).version(), version);
+}
+
+TEST_F(Simulated, ACorruptSortieLeavesTheMapUnchanged) {
+  const fs::path map_path = SmallMap("corrupt.db");
+  const fs::path corrupt = *dir_ / "corrupt.mcap";
+  // The reader recovers what it can from a truncated recording (a vehicle whose logger died), so
+  // the damage here is one it cannot: the file does not start as an MCAP file.
+  std::string sortie = FileBytes(Sortie("sortie_01"));
+  sortie.replace(0, 8, "NOT-MCAP");
+  std::ofstream(corrupt, std::ios::binary) << sortie;
+  const std::string bytes = FileBytes(map_path);
+  EXPECT_THROW(UpdateMapFile(map_path, corrupt, QuietOptions()), Error);
+  EXPECT_THROW(UpdateMapFile(map_path, *dir_ / "missing.mcap", QuietOptions()), Error);
+  EXPECT_TRUE(FileBytes(map_path) == bytes) << "the map file changed";
+  // A new map is not created from a sortie that fails.
+  const fs::path fresh = *dir_ / "fresh.db";
+  EXPECT_THROW(UpdateMapFile(fresh, corrupt, QuietOptions()), Error);
+  EXPECT_FALSE(fs::exists(fresh));
+}
+
+TEST_F(Simulated, AFirstSortieWithoutGroundTruthIsRefused) {
+  const io::Sortie night = io::ReadSortie(Sortie("sortie_04"), io::ParseFrameSlice("0:5"));
+  const fs::path no_truth = *dir_ / "no_truth.mcap";
+  {
+    io::RecordingWriter writer = io::RecordingWriter::Open(no_truth);
+    writer.Write(io::topics::kRig, night.rig_message, "state");
+    for (const io::SortieFrame& f : night.frames) writer.Write(io::topics::kFeatures, f.features);
+    writer.Close();
+  }
+  const fs::path fresh = *dir_ / "no_truth.db";
+  try {
+    UpdateMapFile(fresh, no_truth, QuietOptions());
+    ADD_FAILURE() << "a first session without ground truth was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("ground truth"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(fresh));
+}
+
+TEST_F(Simulated, KeypointsOfExistingLandmarksStartNoNewTrack) {
+  io::Sortie sortie = io::ReadSortie(Sortie("sortie_00"), io::ParseFrameSlice("0:20"));
+  std::vector<Keyframe> keyframes = GroundTruthKeyframes(sortie);
+  const SessionBuild all = BuildSession(sortie.rig, keyframes, "all");
+  EXPECT_EQ(all.stats.rejected_existing, 0u);
+  // Exclude every second keypoint of every image of the middle keyframe.
+  Keyframe& middle = keyframes[10];
+  middle.exclude.resize(sortie.rig.size());
+  size_t excluded = 0;
+  for (const msg::CameraFeatures& c : middle.features.cameras) {
+    std::vector<bool>& mask = middle.exclude[c.camera_index];
+    mask.assign(c.count(), false);
+    for (size_t i = 0; i < c.count(); i += 2) {
+      mask[i] = true;
+      ++excluded;
+    }
+  }
+  const SessionBuild masked = BuildSession(sortie.rig, keyframes, "masked");
+  EXPECT_GT(masked.stats.rejected_existing, 0u);
+  EXPECT_LE(masked.stats.rejected_existing, excluded);
+  EXPECT_LT(masked.input.landmarks.size(), all.input.landmarks.size());
+  for (const map::NewObservation& o : masked.input.observations) {
+    if (o.vertex != 10) continue;
+    EXPECT_FALSE(middle.exclude[static_cast<size_t>(o.camera.value())][o.keypoint])
+        << "camera " << o.camera.value() << " keypoint " << o.keypoint;
+  }
+}
+
+// ---- perennial ingest
+
+TEST_F(Simulated, IngestCommandPrintsTheOutcomeAndSummarizesRichSessions) {
+  const std::string bin = ShellQuote(testing::PerennialBin().string());
+  const fs::path map_path = *dir_ / "cli.db";
+  auto ingest = [&](const std::string& sortie, const std::string& extra) {
+    return RunCommand(bin + " ingest --quiet --map " + ShellQuote(map_path.string()) + " --sortie " +
+                      ShellQuote(Sortie(sortie).string()) + " " + extra);
+  };
+  auto first = ingest("sortie_00", "--frames 0:60");
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  json j = json::parse(first.out);
+  EXPECT_EQ(j.at("kind"), "first");
+  EXPECT_TRUE(j.at("rms_prior_m").is_null());
+  EXPECT_EQ(j.at("session_id").get<int64_t>(), LoadMap(map_path).sessions().at(0).id.value());
+  EXPECT_GT(j.at("landmarks_added").get<size_t>(), 0u);
+  EXPECT_EQ(j.at("landmarks_total"), j.at("landmarks_added"));
+  EXPECT_TRUE(j.at("summarization").is_null());
+
+  // Covered: an observation session, never summarized even with a budget.
+  auto covered = ingest("sortie_01", "--frames 0:60 --budget 50");
+  ASSERT_EQ(covered.exit_code, 0) << covered.err;
+  j = json::parse(covered.out);
+  EXPECT_EQ(j.at("kind"), "observation") << j.dump();
+  EXPECT_EQ(j.at("landmarks_added"), 0);
+  for (const char* key : {"session_id", "rms_prior_m", "localized_fraction", "landmarks_total", "version"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_TRUE(j.at("summarization").is_null());
+
+  // Not covered, with a budget below the map: rich, then summarized to exactly the budget.
+  const size_t before = LoadMap(map_path).landmarks().size();
+  const size_t budget = before / 2;
+  auto night = ingest("sortie_04", "--frames 0:60 --budget " + std::to_string(budget) + " --time-limit 20");
+  ASSERT_EQ(night.exit_code, 0) << night.err;
+  j = json::parse(night.out);
+  EXPECT_EQ(j.at("kind"), "rich") << j.dump();
+  ASSERT_FALSE(j.at("summarization").is_null());
+  EXPECT_EQ(j.at("summarization").at("kept"), budget);
+  EXPECT_EQ(j.at("landmarks_total"), budget);
+  const map::Map m = LoadMap(map_path);
+  EXPECT_EQ(m.landmarks().size(), budget);
+  EXPECT_EQ(j.at("version").get<int64_t>(), m.version());
+  EXPECT_EQ(j.at("session_version").get<int64_t>() + 1, m.version());
+
+  // Bad arguments: clear errors, the map untouched.
+  const std::string bytes = FileBytes(map_path);
+  auto bad = ingest("sortie_01", "--budget -3");
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.err.find("--budget"), std::string::npos) << bad.err;
+  bad = ingest("sortie_01", "--threshold 0");
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.err.find("threshold"), std::string::npos) << bad.err;
+  bad = ingest("sortie_01", "--budget 10 --solver simplex");
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.err.find("simplex"), std::string::npos) << bad.err;
+  EXPECT_TRUE(FileBytes(map_path) == bytes) << "the map file changed";
+}
+
+}  // namespace
+}  // namespace perennial::mapping
