@@ -31,6 +31,10 @@ class MapBuilder {
     next_keypoint_.assign(num_vertices, 0);
   }
 
+  void SetCreatedBy(uint32_t landmark_index, map::SessionId session) {
+    data_.landmarks[landmark_index].created_by = session;
+  }
+
   // Adds a landmark seen from `vertices` (indices) and marked by the observation sessions
   // `marked_by` (0-based), each mark with `mark_count` sightings. Returns its dense index.
   uint32_t AddLandmark(const std::vector<uint32_t>& vertices, const std::vector<uint32_t>& marked_by = {},

@@ -36,18 +36,24 @@ SummarizationProblem BuildProblem(const map::Map& map, const ProblemOptions& opt
   p.slack_cost = options.slack_cost;
   const auto num_landmarks = static_cast<uint32_t>(map.landmarks().size());
 
-  size_t max_sessions = 0;
   uint64_t max_observations = 0;
   for (uint32_t i = 0; i < num_landmarks; ++i) {
-    max_sessions = std::max(max_sessions, map.SessionsObserving(i).size());
     max_observations = std::max(max_observations, map.TotalObservationCount(i));
   }
+  // n_i: sessions from the landmark's creator on (a creator the map lacks counts as the first).
+  std::vector<int64_t> session_ids;
+  for (const map::Session& s : map.sessions()) session_ids.push_back(s.id.value());
+  std::sort(session_ids.begin(), session_ids.end());
   p.cost.resize(num_landmarks);
-  const double s_scale = max_sessions > 0 ? options.session_weight / static_cast<double>(max_sessions) : 0.0;
   const double o_scale =
       max_observations > 0 ? options.observation_weight / static_cast<double>(max_observations) : 0.0;
   for (uint32_t i = 0; i < num_landmarks; ++i) {
-    p.cost[i] = -(s_scale * static_cast<double>(map.SessionsObserving(i).size()) +
+    const int64_t created_by = map.landmarks()[i].created_by.value();
+    auto since = std::lower_bound(session_ids.begin(), session_ids.end(), created_by);
+    if (since == session_ids.end()) since = session_ids.begin();
+    const auto n = static_cast<double>(session_ids.end() - since);
+    const auto z = static_cast<double>(map.SessionsObserving(i).size());
+    p.cost[i] = -(options.session_weight * (z + 1.0) / (n + 2.0) +
                   o_scale * static_cast<double>(map.TotalObservationCount(i)));
   }
 

@@ -15,11 +15,18 @@
 // dropped landmarks that vertex j needed. Vertices that observe nothing give no row.
 //
 // Landmark cost (lower is more valuable, so minimization keeps the valuable ones):
-//   q_i = -(w_s·|Z_i| / max_l |Z_l| + w_o·obs_i / max_l obs_l)
-// with |Z_i| = Map::SessionsObserving(i).size() (rich and observation sessions) and
-// obs_i = Map::TotalObservationCount(i) (keypoint observations plus observation-session mark
-// counts). Each term is normalized to [0, 1] so that the weights alone set their balance and
-// q_i ∈ [-(w_s + w_o), 0] whatever the map size.
+//   q_i = -(w_s·(|Z_i| + 1) / (n_i + 2) + w_o·obs_i / max_l obs_l)
+// with |Z_i| = Map::SessionsObserving(i).size() (rich and observation sessions), n_i the number
+// of the map's sessions from the one that created the landmark on (ids are assigned in ingest
+// order), and obs_i = Map::TotalObservationCount(i) (keypoint observations plus observation-session
+// mark counts). The session term is the rate at which the sessions that could have seen the
+// landmark did see it, with Laplace's rule of succession as the estimator: a landmark seen in
+// every session since it exists scores near 1, a brand-new one 2/3, one that stopped being seen
+// decays towards 0. Counting |Z_i| alone (normalized by its maximum) makes every landmark of a
+// new rich session the cheapest to drop, whatever it is worth: on the simulated City (75k
+// budget) the 17:30 session kept 2,130 of its 51,706 landmarks, the coverage minimum, against
+// day landmarks marked by 16 daylight sessions that no dusk frame sees. Each term lies in [0, 1]
+// so that the weights alone set their balance and q_i ∈ [-(w_s + w_o), 0] whatever the map size.
 #include <cstdint>
 #include <span>
 #include <string>
