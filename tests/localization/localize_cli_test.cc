@@ -80,6 +80,32 @@ TEST_F(LocalizeCli, TheNightSortieIsNotCoveredByTheMiddayMap) {
   EXPECT_TRUE(lost_mostly || imprecise) << r.dump();
 }
 
+// f_rank needs appearance classes, and a map of one session has one: there every ranking is as
+// good as a random one. Grown by two observation sessions (12:30 and 16:45, ingested as the map
+// update does), the map's classes tell the 17:15 dusk sortie which landmarks are still seen.
+TEST_F(LocalizeCli, OnAMultiSessionMapFRankKeepsClearlyMoreObservationsThanFRand) {
+  const fs::path grown = *dir_ / "grown.db";
+  fs::copy_file(*dir_ / "map.db", grown, fs::copy_options::overwrite_existing);
+  const std::string bin = ShellQuote(testing::PerennialBin().string());
+  for (const char* sortie : {"sortie_01", "sortie_02"}) {
+    const auto ingest = RunCommand(bin + " ingest --quiet --map " + ShellQuote(grown.string()) + " --sortie " +
+                                   ShellQuote(Sortie(sortie).string()));
+    ASSERT_EQ(ingest.exit_code, 0) << ingest.err;
+    EXPECT_EQ(json::parse(ingest.out)["kind"], "observation") << ingest.out;
+  }
+  auto r_obs = [&](const char* ranking) {
+    const auto run = RunCommand(bin + " localize --quiet --reference --sr 0.2 --ranking " + ranking + " --map " +
+                                ShellQuote(grown.string()) + " --sortie " + ShellQuote(Sortie("sortie_03").string()));
+    EXPECT_EQ(run.exit_code, 0) << run.err;
+    return run.exit_code == 0 ? json::parse(run.out)["r_obs"].get<double>() : 0.0;
+  };
+  const double rank = r_obs("frank");
+  const double random = r_obs("frand");
+  // f_rand picks blind to appearance, so its r_obs stays near sr; "clearly above" read as at
+  // least half again as many of the reference's observations.
+  EXPECT_GT(rank, 1.5 * random) << "f_rank " << rank << ", f_rand " << random;
+}
+
 TEST_F(LocalizeCli, BadInputIsAClearError) {
   auto run = Localize("sortie_01", "--ranking fbest");
   EXPECT_EQ(run.exit_code, 1);
