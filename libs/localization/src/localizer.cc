@@ -56,6 +56,43 @@ const LocalizerOptions& Checked(const LocalizerOptions& options) {
   return options;
 }
 
+// The first descriptor of each landmark, one row per landmark, in the order given.
+std::vector<uint8_t> GatherDescriptors(const map::Map& map, const std::vector<uint32_t>& landmarks, uint32_t bytes) {
+  std::vector<uint8_t> rows(landmarks.size() * bytes);
+  for (size_t i = 0; i < landmarks.size(); ++i) {
+    const map::Landmark& l = map.landmarks()[landmarks[i]];
+    std::copy_n(l.descriptors.begin(), bytes, rows.begin() + static_cast<std::ptrdiff_t>(i * bytes));
+  }
+  return rows;
+}
+
+// 2D-3D correspondences for the pose solver, each with the keypoint and landmark it came from.
+struct CorrespondenceSet {
+  std::vector<PoseCorrespondence> correspondences;
+  std::vector<KeypointObservation> sources;  // parallel
+
+  void Add(const map::Map& map, const msg::CameraFeatures& features, uint32_t keypoint, uint32_t landmark) {
+    PoseCorrespondence c;
+    c.camera_index = features.camera_index;
+    c.pixel = Eigen::Vector2d(features.x[keypoint], features.y[keypoint]);
+    c.point_in_map = map.landmarks()[landmark].position_in_map;
+    c.landmark = map.landmarks()[landmark].id;
+    correspondences.push_back(c);
+    sources.push_back({landmark, features.camera_index, keypoint});
+  }
+
+  // The inliers of a successful solve: their keypoints, and O_k (their landmarks, sorted, once each).
+  void Inliers(const PoseSolverSummary& summary, std::vector<uint32_t>* observed,
+               std::vector<KeypointObservation>* keypoints) const {
+    for (uint32_t i : summary.inliers) {
+      observed->push_back(sources[i].landmark);
+      keypoints->push_back(sources[i]);
+    }
+    std::sort(observed->begin(), observed->end());
+    observed->erase(std::unique(observed->begin(), observed->end()), observed->end());
+  }
+};
+
 }  // namespace
 
 Localizer::Localizer(const map::Map& map, const geometry::CameraRig& rig, const LocalizerOptions& options)
@@ -93,18 +130,13 @@ void Localizer::CheckFrame(const msg::FeatureFrame& frame) const {
 Localizer::Solved Localizer::MatchAndSolve(const msg::FeatureFrame& frame, const geometry::Rigid3d& prior,
                                            const std::vector<uint32_t>& landmarks, double radius_px) const {
   Solved out;
-  // The selected landmarks' first descriptors, one row each, shared by every camera.
-  std::vector<uint8_t> descriptors(landmarks.size() * descriptor_bytes_);
-  for (size_t i = 0; i < landmarks.size(); ++i) {
-    const map::Landmark& l = map_.landmarks()[landmarks[i]];
-    std::copy_n(l.descriptors.begin(), descriptor_bytes_, descriptors.begin() + static_cast<std::ptrdiff_t>(i * descriptor_bytes_));
-  }
-  std::vector<PoseCorrespondence> correspondences;
-  std::vector<uint32_t> correspondence_landmark;
-  std::vector<KeypointObservation> correspondence_keypoint;
+  // The selected landmarks' descriptors, shared by every camera. The caller checked the frame.
+  const std::vector<uint8_t> descriptors = GatherDescriptors(map_, landmarks, descriptor_bytes_);
+  CorrespondenceSet set;
   std::vector<Eigen::Vector2d> predicted(landmarks.size());
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  CheckFrame(frame);
+  features::GuidedMatchOptions matching = options_.matching;
+  matching.radius_px = radius_px;
   for (const msg::CameraFeatures& features : frame.cameras) {
     if (features.count() == 0) continue;
     const geometry::RigCamera& camera = rig_.at(features.camera_index);
@@ -113,30 +145,14 @@ Localizer::Solved Localizer::MatchAndSolve(const msg::FeatureFrame& frame, const
       const auto projection = camera.camera.Project(camera_from_map * map_.landmarks()[landmarks[i]].position_in_map);
       predicted[i] = projection.valid() ? projection.pixel : Eigen::Vector2d(nan, nan);
     }
-    features::GuidedMatchOptions matching = options_.matching;
-    matching.radius_px = radius_px;
     const features::GuidedMatcher matcher(features, radius_px);
     for (const features::Match& m : matcher.FindMatches(predicted, descriptors, descriptor_bytes_, matching)) {
-      PoseCorrespondence c;
-      c.camera_index = features.camera_index;
-      c.pixel = Eigen::Vector2d(features.x[m.query], features.y[m.query]);
-      c.point_in_map = map_.landmarks()[landmarks[m.train]].position_in_map;
-      c.landmark = map_.landmarks()[landmarks[m.train]].id;
-      correspondences.push_back(c);
-      correspondence_landmark.push_back(landmarks[m.train]);
-      correspondence_keypoint.push_back({landmarks[m.train], features.camera_index, m.query});
+      set.Add(map_, features, m.query, landmarks[m.train]);
     }
   }
-  out.matches = correspondences.size();
-  out.summary = solver_.Solve(correspondences, prior);
-  if (out.summary.success()) {
-    for (uint32_t i : out.summary.inliers) {
-      out.observed.push_back(correspondence_landmark[i]);
-      out.keypoints.push_back(correspondence_keypoint[i]);
-    }
-    std::sort(out.observed.begin(), out.observed.end());
-    out.observed.erase(std::unique(out.observed.begin(), out.observed.end()), out.observed.end());
-  }
+  out.matches = set.correspondences.size();
+  out.summary = solver_.Solve(set.correspondences, prior);
+  if (out.summary.success()) set.Inliers(out.summary, &out.observed, &out.keypoints);
   return out;
 }
 
@@ -213,45 +229,25 @@ IterationResult Localizer::Relocalize(const msg::FeatureFrame& frame,
     for (uint32_t i = 0; i < candidates.size(); ++i) candidates[i] = i;
   }
   r.candidates = candidates.size();
-  std::vector<uint8_t> train(candidates.size() * descriptor_bytes_);
-  for (size_t i = 0; i < candidates.size(); ++i) {
-    const map::Landmark& l = map_.landmarks()[candidates[i]];
-    std::copy_n(l.descriptors.begin(), descriptor_bytes_, train.begin() + static_cast<std::ptrdiff_t>(i * descriptor_bytes_));
-  }
-  const features::DescriptorIndex index(train, descriptor_bytes_);
-  std::vector<PoseCorrespondence> correspondences;
-  std::vector<uint32_t> correspondence_landmark;
-  std::vector<KeypointObservation> correspondence_keypoint;
-  for (const msg::CameraFeatures& features : frame.cameras) {
-    if (features.count() == 0 || candidates.empty()) continue;
-    for (const features::Match& m :
-         index.FindMatches(features.descriptors, features.descriptor_bytes, options_.relocalization_matching)) {
-      const uint32_t landmark = candidates[m.train];
-      PoseCorrespondence c;
-      c.camera_index = features.camera_index;
-      c.pixel = Eigen::Vector2d(features.x[m.query], features.y[m.query]);
-      c.point_in_map = map_.landmarks()[landmark].position_in_map;
-      c.landmark = map_.landmarks()[landmark].id;
-      correspondences.push_back(c);
-      correspondence_landmark.push_back(landmark);
-      correspondence_keypoint.push_back({landmark, features.camera_index, m.query});
-    }
-  }
-  r.matches = correspondences.size();
   if (candidates.empty()) {
     r.status = "no map landmark within " + std::to_string(options_.relocalization_radius_m) + " m to relocalize";
   } else {
-    const PoseSolverSummary summary = relocalization_solver_.Solve(correspondences);
+    const features::DescriptorIndex index(GatherDescriptors(map_, candidates, descriptor_bytes_), descriptor_bytes_);
+    CorrespondenceSet set;
+    for (const msg::CameraFeatures& features : frame.cameras) {
+      if (features.count() == 0) continue;
+      for (const features::Match& m :
+           index.FindMatches(features.descriptors, features.descriptor_bytes, options_.relocalization_matching)) {
+        set.Add(map_, features, m.query, candidates[m.train]);
+      }
+    }
+    r.matches = set.correspondences.size();
+    const PoseSolverSummary summary = relocalization_solver_.Solve(set.correspondences);
     r.status = std::string(PoseStatusName(summary.status));
     if (summary.success()) {
       r.localized = true;
       r.map_from_body = summary.map_from_body;
-      for (uint32_t i : summary.inliers) {
-        r.observed.push_back(correspondence_landmark[i]);
-        r.keypoint_observations.push_back(correspondence_keypoint[i]);
-      }
-      std::sort(r.observed.begin(), r.observed.end());
-      r.observed.erase(std::unique(r.observed.begin(), r.observed.end()), r.observed.end());
+      set.Inliers(summary, &r.observed, &r.keypoint_observations);
       r.inliers = r.observed.size();
     }
   }
