@@ -31,7 +31,6 @@ struct IngestArgs {
   bool quiet = false;
 };
 
-nlohmann::json OrNull(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
 nlohmann::json Summarize(const IngestArgs& a, map::MapStore& store) {
   summarization::SummarizerOptions o;
@@ -45,21 +44,7 @@ nlohmann::json Summarize(const IngestArgs& a, map::MapStore& store) {
   const map::Map m = store.Load();
   const summarization::SummarizationResult r = summarization::Summarize(m, o);
   const map::MapVersion after = r.removed.empty() ? before : summarization::ApplySummary(r, &store);
-  return {{"landmarks_before", m.landmarks().size()},
-          {"budget", r.budget},
-          {"kept", r.kept.size()},
-          {"removed", r.removed.size()},
-          {"objective", OrNull(r.objective)},
-          {"bound", OrNull(r.bound)},
-          {"gap", OrNull(r.gap)},
-          {"solver", std::string(summarization::SolverName(r.solver))},
-          {"status", std::string(summarization::StatusName(r.status))},
-          {"message", r.message},
-          {"total_slack", r.total_slack},
-          {"vertices_short", r.vertices_short},
-          {"seconds", r.seconds},
-          {"version_before", before},
-          {"version", after}};
+  return SummaryJson(r, m.landmarks().size(), before, after);
 }
 
 void RunIngest(const IngestArgs& a) {
@@ -93,8 +78,8 @@ void RunIngest(const IngestArgs& a) {
              {"session_id", u.session.value()},
              {"kind", std::string(mapping::UpdateKindName(u.decision.kind))},
              {"reason", u.decision.reason},
-             {"rms_prior_m", OrNull(u.decision.rms_prior_m)},
-             {"rms_gt_m", OrNull(u.decision.rms_gt_m)},
+             {"rms_prior_m", FiniteOrNull(u.decision.rms_prior_m)},
+             {"rms_gt_m", FiniteOrNull(u.decision.rms_gt_m)},
              {"localized_fraction", u.decision.localized_fraction},
              {"iterations", u.decision.iterations},
              {"threshold_m", u.decision.threshold_m},
@@ -117,8 +102,8 @@ void RunIngest(const IngestArgs& a) {
                {"max_vertex_shift_m", adj.max_vertex_shift_m},
                {"dropped_observations", adj.dropped_observations},
                {"dropped_landmarks", adj.dropped_landmarks}}},
-             {"vertices_rms_gt_before_m", OrNull(u.vertices_rms_gt_before_m)},
-             {"vertices_rms_gt_m", OrNull(u.vertices_rms_gt_m)},
+             {"vertices_rms_gt_before_m", FiniteOrNull(u.vertices_rms_gt_before_m)},
+             {"vertices_rms_gt_m", FiniteOrNull(u.vertices_rms_gt_m)},
              {"tracks", u.build.tracks},
              {"tracks_of_existing_landmarks", u.build.rejected_existing},
              {"seconds",

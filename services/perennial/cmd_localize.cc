@@ -33,7 +33,6 @@ struct LocalizeArgs {
   bool quiet = false;
 };
 
-nlohmann::json OrNull(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 nlohmann::json OrNull(const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); }
 
 void Run(const LocalizeArgs& args) {
@@ -58,8 +57,8 @@ void Run(const LocalizeArgs& args) {
   nlohmann::json result = {{"iterations", run.iterations.size()},
                            {"localized", run.localized},
                            {"relocalizations", run.relocalizations},
-                           {"rms_prior_m", OrNull(run.rms_prior_m)},
-                           {"rms_gt_m", OrNull(run.rms_gt_m)},
+                           {"rms_prior_m", FiniteOrNull(run.rms_prior_m)},
+                           {"rms_gt_m", FiniteOrNull(run.rms_gt_m)},
                            {"r_obs", OrNull(run.r_obs)},
                            {"r_sel", OrNull(run.r_sel)},
                            {"ms_per_iteration", run.ms_per_iteration}};

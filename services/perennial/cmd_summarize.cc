@@ -26,7 +26,6 @@ struct SummarizeArgs {
   bool verbose = false;
 };
 
-nlohmann::json Number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
 void RunSummarize(const SummarizeArgs& a) {
   if (a.budget <= 0) {
@@ -69,32 +68,38 @@ void RunSummarize(const SummarizeArgs& a) {
     version_after = summarization::ApplySummary(r, &store, w);
     p.Finish();
   }
-  PrintJson({{"map", a.map},
-             {"landmarks_before", m.landmarks().size()},
-             {"budget", r.budget},
-             {"kept", r.kept.size()},
-             {"removed", r.removed.size()},
-             {"objective", Number(r.objective)},
-             {"score", Number(r.score)},
-             {"bound", Number(r.bound)},
-             {"gap", Number(r.gap)},
-             {"relaxation_objective", Number(r.relaxation_objective)},
-             {"seconds", r.seconds},
-             {"build_seconds", r.build_seconds},
-             {"solve_seconds", r.solve_seconds},
-             {"solver", std::string(summarization::SolverName(r.solver))},
-             {"status", std::string(summarization::StatusName(r.status))},
-             {"message", r.message},
-             {"total_slack", r.total_slack},
-             {"vertices_short", r.vertices_short},
-             {"vertices_constrained", r.vertices_constrained},
-             {"min_per_vertex", o.problem.min_landmarks_per_vertex},
-             {"applied", !a.dry_run && !r.removed.empty()},
-             {"version_before", version_before},
-             {"version", version_after}});
+  nlohmann::json report = SummaryJson(r, m.landmarks().size(), version_before, version_after);
+  report["map"] = a.map;
+  report["min_per_vertex"] = o.problem.min_landmarks_per_vertex;
+  report["applied"] = !a.dry_run && !r.removed.empty();
+  PrintJson(report);
 }
 
 }  // namespace
+
+nlohmann::json SummaryJson(const summarization::SummarizationResult& r, size_t landmarks_before,
+                           int64_t version_before, int64_t version_after) {
+  return {{"landmarks_before", landmarks_before},
+          {"budget", r.budget},
+          {"kept", r.kept.size()},
+          {"removed", r.removed.size()},
+          {"objective", FiniteOrNull(r.objective)},
+          {"score", FiniteOrNull(r.score)},
+          {"bound", FiniteOrNull(r.bound)},
+          {"gap", FiniteOrNull(r.gap)},
+          {"relaxation_objective", FiniteOrNull(r.relaxation_objective)},
+          {"seconds", r.seconds},
+          {"build_seconds", r.build_seconds},
+          {"solve_seconds", r.solve_seconds},
+          {"solver", std::string(summarization::SolverName(r.solver))},
+          {"status", std::string(summarization::StatusName(r.status))},
+          {"message", r.message},
+          {"total_slack", r.total_slack},
+          {"vertices_short", r.vertices_short},
+          {"vertices_constrained", r.vertices_constrained},
+          {"version_before", version_before},
+          {"version", version_after}};
+}
 
 void RegisterSummarizeCommands(CLI::App& app) {
   auto a = std::make_shared<SummarizeArgs>();

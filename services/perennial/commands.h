@@ -2,7 +2,13 @@
 // Subcommand families of the `perennial` tool. Each Register* adds its subcommands to `app`;
 // a subcommand's callback throws perennial::Error on bad input (main prints it and exits 1).
 #include <CLI/CLI.hpp>
+#include <cstddef>
+#include <cstdint>
 #include <nlohmann/json.hpp>
+
+namespace perennial::summarization {
+struct SummarizationResult;
+}  // namespace perennial::summarization
 
 namespace perennial::cli {
 
@@ -11,13 +17,19 @@ void RegisterMapCommands(CLI::App& app);      // perennial map ...
 void RegisterMapBuildCommands(CLI::App& app);
 void RegisterMcapCommands(CLI::App& app);     // perennial mcap ...
 void RegisterDatasetCommands(CLI::App& app);  // perennial dataset ...
-void RegisterTrajCommands(CLI::App& app);
-void RegisterLocalizeCommands(CLI::App& app);  // perennial localize     // perennial traj ...
+void RegisterTrajCommands(CLI::App& app);      // perennial traj ...
+void RegisterLocalizeCommands(CLI::App& app);  // perennial localize
 void RegisterSimulateCommands(CLI::App& app);  // perennial simulate ...
 void RegisterIngestCommands(CLI::App& app);    // perennial ingest
-void RegisterSummarizeCommands(CLI::App& app);
+void RegisterSummarizeCommands(CLI::App& app);  // perennial summarize
 
 // Prints a result document on stdout (pretty, with a final newline).
 void PrintJson(const nlohmann::json& doc);
+// A finite number as itself, NaN or infinity as null (JSON has no NaN).
+nlohmann::json FiniteOrNull(double value);
+
+// The summarization report as `perennial summarize` and `perennial ingest` print it (cmd_summarize.cc).
+nlohmann::json SummaryJson(const summarization::SummarizationResult& result, size_t landmarks_before,
+                           int64_t version_before, int64_t version_after);
 
 }  // namespace perennial::cli

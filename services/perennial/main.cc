@@ -1,4 +1,5 @@
 // perennial: the command-line tool. Argument parsing lives here and in the cmd_*.cc files only.
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 
@@ -8,6 +9,7 @@
 namespace perennial::cli {
 
 void PrintJson(const nlohmann::json& doc) { std::cout << doc.dump(2) << std::endl; }
+nlohmann::json FiniteOrNull(double value) { return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(); }
 
 }  // namespace perennial::cli
 
