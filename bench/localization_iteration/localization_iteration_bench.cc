@@ -580,7 +580,12 @@ SplitPass RunSplit(const Scene& scene, const SceneOptions& o, const loc::Localiz
     record(0, first);
     bool rematched = false;
     Solved solved;
-    if (first.summary.success() && options.rematch_radius_px > 0.0) {
+    // Localizer::Track: re-match only when the first solve rejected enough of its matches (its
+    // further passes, while the pose moves by more than 1 cm, are not mirrored: the split check
+    // below would flag a scene that needs them).
+    if (first.summary.success() && options.rematch_radius_px > 0.0 &&
+        static_cast<double>(first.summary.inliers.size()) <
+            options.rematch_below_inlier_share * static_cast<double>(first.matches)) {
       rematched = true;
       Solved second = MatchAndSolve(scene, f, options, solver, first.summary.map_from_body, selection.selected,
                                     options.rematch_radius_px, &predict[1], &match[1], &solve[1]);

@@ -29,6 +29,10 @@ bool LocalizerOptions::Check(std::string* why) const {
     *why = "rematch_radius_px must be 0 (off) or a positive radius";
     return false;
   }
+  if (!(rematch_below_inlier_share >= 0.0 && rematch_below_inlier_share <= 1.0)) {
+    *why = "rematch_below_inlier_share must be in [0, 1]";
+    return false;
+  }
   if (!(relocalization_radius_m > 0.0) || !std::isfinite(relocalization_radius_m)) {
     *why = "relocalization_radius_m must be a positive distance";
     return false;
@@ -160,6 +164,11 @@ Localizer::Solved Localizer::Track(const msg::FeatureFrame& frame, const geometr
                                    const std::vector<uint32_t>& landmarks) const {
   Solved first = MatchAndSolve(frame, prior, landmarks, options_.matching.radius_px);
   if (!first.summary.success() || options_.rematch_radius_px <= 0.0) return first;
+  // A prediction good enough that the solve kept nearly every match leaves nothing to re-match.
+  if (static_cast<double>(first.summary.inliers.size()) >=
+      options_.rematch_below_inlier_share * static_cast<double>(first.matches)) {
+    return first;
+  }
   // One re-match, then more (up to kPasses) while the pose still moves by more than a centimetre:
   // each pass starts closer to the truth, so more true matches fall inside the radius. Gating the
   // first pass on how far the solve moved does not work: a pose dragged towards a wrong prior is

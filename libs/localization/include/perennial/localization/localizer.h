@@ -31,6 +31,12 @@ struct LocalizerOptions {
   // pose towards the prior; around the refined pose the true matches dominate and a radius of a
   // few sigma of the keypoint noise leaves the wrong ones out. 0 disables the second pass.
   double rematch_radius_px = 5.0;
+  // The re-match runs only when the first solve kept fewer than this share of its matches as
+  // inliers: a prediction that put wrong keypoints inside the radius shows as rejected matches
+  // (KITTI 07 frames dragged by a constant-velocity prior kept 55-65 %), while one from wheel
+  // odometry keeps nearly all (99 % in bench_localization_iteration), and a second solve there
+  // only doubles the cost of the iteration.
+  double rematch_below_inlier_share = 0.9;
   PoseSolverOptions solver;
   // Also solve the iteration with Omega(f_0, 1.0) for r_obs (doubles the cost; evaluation only).
   bool compute_reference = false;
