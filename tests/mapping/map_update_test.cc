@@ -434,19 +434,36 @@ TEST_F(Simulated, ASortieOfAnotherRigIsRefusedAndTheMapIsUnchanged) {
 
 TEST_F(Simulated, ACorruptSortieLeavesTheMapUnchanged) {
   const fs::path map_path = SmallMap("corrupt.db");
+  const std::string sortie = FileBytes(Sortie("sortie_01"));
+  // A file that does not start as an MCAP file.
   const fs::path corrupt = *dir_ / "corrupt.mcap";
-  // The reader recovers what it can from a truncated recording (a vehicle whose logger died), so
-  // the damage here is one it cannot: the file does not start as an MCAP file.
-  std::string sortie = FileBytes(Sortie("sortie_01"));
-  sortie.replace(0, 8, "NOT-MCAP");
-  std::ofstream(corrupt, std::ios::binary) << sortie;
+  std::ofstream(corrupt, std::ios::binary) << ("NOT-MCAP" + sortie.substr(8));
+  // A vehicle whose logger died half-way: the MCAP reader could recover the first half, but a
+  // sortie is never taken in part (it would be ingested as a shorter, complete one).
+  const fs::path truncated = *dir_ / "half.mcap";
+  std::ofstream(truncated, std::ios::binary) << sortie.substr(0, sortie.size() / 2);
   const std::string bytes = FileBytes(map_path);
   EXPECT_THROW(UpdateMapFile(map_path, corrupt, QuietOptions()), Error);
   EXPECT_THROW(UpdateMapFile(map_path, *dir_ / "missing.mcap", QuietOptions()), Error);
+  try {
+    UpdateMapFile(map_path, truncated, QuietOptions());
+    ADD_FAILURE() << "a truncated sortie was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("half.mcap"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("truncated"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(FileBytes(map_path) == bytes) << "the map file changed";
+  // `perennial ingest` says so and fails.
+  const auto ingest = RunCommand(ShellQuote(testing::PerennialBin().string()) + " ingest --quiet --map " +
+                                 ShellQuote(map_path.string()) + " --sortie " + ShellQuote(truncated.string()));
+  EXPECT_EQ(ingest.exit_code, 1) << ingest.out;
+  EXPECT_NE(ingest.err.find("half.mcap"), std::string::npos) << ingest.err;
+  EXPECT_NE(ingest.err.find("truncated"), std::string::npos) << ingest.err;
   EXPECT_TRUE(FileBytes(map_path) == bytes) << "the map file changed";
   // A new map is not created from a sortie that fails.
   const fs::path fresh = *dir_ / "fresh.db";
   EXPECT_THROW(UpdateMapFile(fresh, corrupt, QuietOptions()), Error);
+  EXPECT_THROW(UpdateMapFile(fresh, truncated, QuietOptions()), InputError);
   EXPECT_FALSE(fs::exists(fresh));
 }
 

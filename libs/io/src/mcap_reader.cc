@@ -115,7 +115,7 @@ struct McapReader::Impl {
   void ReadHeader() {
     if (file_size < sizeof(mcap::kMagic)) {
       throw InputError(path.string() + ": not an MCAP file: " + std::to_string(file_size) +
-                       " bytes, shorter than the 8-byte magic");
+                       " bytes, shorter than the 8-byte magic (empty or truncated)");
     }
     std::vector<uint8_t> bytes;
     ReadAt(0, sizeof(mcap::kMagic), &bytes);
@@ -130,7 +130,8 @@ struct McapReader::Impl {
     const uint64_t length = prefix.U64("length");
     if (opcode != mcap::kHeader) Fail(at, "expected a Header record (0x01), found opcode " + Hex(opcode));
     if (length > file_size - at - mcap::kRecordPrefix) {
-      Fail(at, "Header record declares " + std::to_string(length) + " bytes beyond the end of the file");
+      Fail(at, "Header record declares " + std::to_string(length) + " bytes but only " +
+                   std::to_string(file_size - at - mcap::kRecordPrefix) + " remain (truncated or corrupt length)");
     }
     ReadAt(at + mcap::kRecordPrefix, length, &bytes);
     try {

@@ -39,6 +39,14 @@ std::vector<size_t> Selected(const FrameSlice& slice, size_t count, const std::s
 Sortie ReadSortie(const std::filesystem::path& path, const FrameSlice& slice, const SortieReadOptions& options) {
   McapReader reader = McapReader::Open(path);
   const std::string where = path.string() + ": ";
+  // The reader recovers what precedes damage (for `perennial mcap --recover`), but a sortie read
+  // in part would be taken as a shorter, complete one: mapped, ingested and evaluated as such.
+  const McapReadStatus& status = reader.status();
+  if (status.damaged) {
+    throw InputError(where + "damaged or truncated recording (first damage at byte offset " +
+                     std::to_string(status.damage_offset) + "): " + status.message +
+                     "; a sortie is read only whole");
+  }
   Sortie out;
   out.path = path;
   const auto rigs = ReadTopic<msg::RigDescription>(reader, topics::kRig);

@@ -54,6 +54,9 @@ struct SortieReadOptions {
 // Throws InputError naming the file when it has no rig description, neither features nor images
 // of the rig's cameras, an image of a camera the rig does not hold, or when the slice selects no
 // frame; NotFoundError when the file does not exist; the reader's errors for a corrupt file.
+// A damaged or truncated recording (McapReader::status().damaged: a logger that died, a copy cut
+// short) is an InputError naming the file, the damage and its byte offset, as is a chunk that
+// fails its CRC when read: a sortie is never taken in part.
 Sortie ReadSortie(const std::filesystem::path& path, const FrameSlice& slice,
                   const SortieReadOptions& options = {});
 
