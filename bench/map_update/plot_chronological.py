@@ -45,10 +45,22 @@ def main():
         colour = {"observation": "tab:blue", "rich": "tab:red", "first": "tab:green"}.get(k, "grey")
         a.bar(i, v if v is not None else args.threshold * 1.5, color=colour, hatch=None if v is not None else "//")
     a.axhline(args.threshold, color="k", linestyle="--", linewidth=1, label=f"threshold {args.threshold} m")
+    # rms_gt, the error against the simulator's ground truth: the update never sees it, and it
+    # shows what rms_prior cannot (a session placed off the true frame); values above the axis are
+    # drawn at its top with their value.
+    top = args.threshold * 1.6
+    gt = [r[1].get("rms_gt_m") for r in rows]
+    gx = [i for i, v in enumerate(gt) if v is not None]
+    (gt_line,) = a.plot(gx, [min(gt[i], top * 0.97) for i in gx], "kx", label="rms_gt (not used by the update)")
+    for i in gx:
+        if gt[i] > top * 0.97:
+            a.annotate(f"{gt[i]:.2f}", (i, top * 0.97), textcoords="offset points", xytext=(0, -10), ha="center",
+                       fontsize=7)
+    a.set_ylim(0, top)
     a.set_ylabel("rms_prior (m)\nagainst the map of its time")
     a.legend(handles=[plt.Rectangle((0, 0), 1, 1, color=c) for c in ("tab:green", "tab:blue", "tab:red")]
-             + [a.lines[0]], labels=["first session", "observation session", "rich session (hatched: lost)",
-                                     a.lines[0].get_label()], fontsize=8)
+             + [a.lines[0], gt_line], labels=["first session", "observation session", "rich session (hatched: lost)",
+                                               a.lines[0].get_label(), gt_line.get_label()], fontsize=8)
     b.plot(x, before, marker="x", linestyle=":", color="tab:red", label="before summarization")
     b.plot(x, total, marker="o", label="after the step")
     b.legend(fontsize=8)

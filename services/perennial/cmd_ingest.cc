@@ -84,6 +84,8 @@ void RunIngest(const IngestArgs& a) {
              {"iterations", u.decision.iterations},
              {"threshold_m", u.decision.threshold_m},
              {"vertices_added", u.vertices_added},
+             {"placement", std::string(mapping::PlacementName(u.placement))},
+             {"vertices_localized", u.vertices_localized},
              {"landmarks_added", u.landmarks_added},
              {"landmarks_reobserved", u.landmarks_reobserved},
              {"observations_added", u.observations_added},

@@ -362,20 +362,31 @@ TEST_F(MapUpdate, AStricterThresholdMakesTheDuskARichSession) {
   map::CheckInvariants(s.after_dusk);
 }
 
-TEST_F(MapUpdate, TheNightOfADaylightMapIsARichSessionPosedByOdometryAndItsOwnTracks) {
+// Against a daylight map the night localizes nowhere, so nothing ties it to the map: it is posed
+// by its reference trajectory (the frame the first session was posed in), not by odometry from
+// the first frame, which drifts.
+TEST_F(MapUpdate, TheNightOfADaylightMapIsARichSessionPosedByItsReferenceTrajectory) {
   const State& s = *state_;
   ASSERT_EQ(s.lost_night.decision.kind, UpdateKind::kRich);
-  EXPECT_LT(s.lost_night.decision.localized_fraction, 0.9);
+  EXPECT_EQ(s.lost_night.decision.localized_fraction, 0.0);
+  EXPECT_EQ(s.lost_night.placement, Placement::kReference);
+  EXPECT_NE(s.lost_night.decision.reason.find("reference trajectory"), std::string::npos) << s.lost_night.decision.reason;
   EXPECT_GT(s.lost_night.landmarks_added, 0u);
   EXPECT_EQ(s.lost_night.vertices_added, s.night.vertices_added);
+  // The vertices are the reference poses themselves (up to the rounding of a pose round trip).
+  EXPECT_LT(s.lost_night.vertices_rms_gt_m, 1e-9);
+  EXPECT_FALSE(s.lost_night.adjustment.ran);
   map::CheckInvariants(s.lost_night_map);
+  // A rich session that did localize is posed by its localization.
+  EXPECT_EQ(s.night.placement, Placement::kLocalization);
+  EXPECT_GT(s.night.vertices_localized, 0u);
 }
 
 // The adjustment is worth it where ground truth can tell: the vertices end closer to where the
 // vehicle was than the localization (dead-reckoned where lost) left them.
 TEST_F(MapUpdate, TheAdjustmentBringsTheVerticesCloserToTheTruth) {
   const State& s = *state_;
-  for (const UpdateResult* r : {&s.lost_night, &s.dusk, &s.night}) {
+  for (const UpdateResult* r : {&s.dusk, &s.night}) {
     const AdjustmentSummary& a = r->adjustment;
     EXPECT_TRUE(a.ran) << a.message;
     ASSERT_TRUE(std::isfinite(r->vertices_rms_gt_before_m));

@@ -1,5 +1,6 @@
 #include "perennial/mapping/map_update.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -99,6 +100,32 @@ std::string SessionName(const std::filesystem::path& sortie, const UpdateOptions
   return options.session_name.empty() ? sortie.stem().string() : options.session_name;
 }
 
+// A rich session posed by the sortie's reference trajectory (its ground truth, the frame of the
+// map): the first session, and a sortie that localized nowhere. `result->decision` must be final,
+// it is stored with the session.
+map::RichSessionInput BuildFromReference(const io::Sortie& sortie, const std::filesystem::path& path,
+                                         const UpdateOptions& options, UpdateResult* result) {
+  const auto start = Clock::now();
+  const std::string name = SessionName(path, options);
+  const std::vector<Keyframe> keyframes = GroundTruthKeyframes(sortie);
+  SessionBuild build;
+  {
+    Progress progress("build session " + name, 0, options.show_progress);
+    build = BuildSession(sortie.rig, keyframes, name, options.session);
+    progress.Finish();
+  }
+  if (build.input.landmarks.empty()) {
+    throw InputError(path.string() + ": no landmark could be triangulated from " + std::to_string(keyframes.size()) +
+                     " frames");
+  }
+  result->placement = Placement::kReference;
+  result->build_seconds = Seconds(start);
+  result->build = build.stats;
+  AddRigCondition(sortie, &build.input.session);
+  build.input.session.decision = result->decision.ToJson();
+  return std::move(build.input);
+}
+
 // The first session: ground-truth poses, nothing to localize against.
 Prepared PrepareFirst(const io::Sortie& sortie, const std::filesystem::path& path, const UpdateOptions& options) {
   Prepared p;
@@ -110,20 +137,7 @@ Prepared PrepareFirst(const io::Sortie& sortie, const std::filesystem::path& pat
   result.decision.threshold_m = options.threshold_m;
   result.decision.min_localized_fraction = options.min_localized_fraction;
   result.decision.reason = "first session: the map has no session yet; posed by the sortie's ground truth";
-  const auto start = Clock::now();
-  const std::vector<Keyframe> keyframes = GroundTruthKeyframes(sortie);
-  Progress progress("build session " + SessionName(path, options), 0, options.show_progress);
-  SessionBuild build = BuildSession(sortie.rig, keyframes, SessionName(path, options), options.session);
-  progress.Finish();
-  if (build.input.landmarks.empty()) {
-    throw InputError(path.string() + ": no landmark could be triangulated from " + std::to_string(keyframes.size()) +
-                     " frames");
-  }
-  result.build_seconds = Seconds(start);
-  result.build = build.stats;
-  AddRigCondition(sortie, &build.input.session);
-  build.input.session.decision = result.decision.ToJson();
-  p.input = std::move(build.input);
+  p.input = BuildFromReference(sortie, path, options, &result);
   return p;
 }
 
@@ -156,6 +170,22 @@ Prepared PrepareUpdate(const map::Map& map, io::Sortie& sortie, const std::files
 
   // ---- rich session: keyframes posed by the localization, the inliers excluded from new tracks
   start = Clock::now();
+  const bool localized_nowhere =
+      std::none_of(run.iterations.begin(), run.iterations.end(),
+                   [](const localization::SortieIteration& it) { return it.result.localized; });
+  if (localized_nowhere && !sortie.ground_truth.empty()) {
+    // Nothing ties the sortie to the map, and odometry from the first frame's prior drifts: the
+    // City's 17:30 sortie, lost against the day map, was placed 1.7 m RMS off the true frame by it
+    // (0.7 m after the adjustment), and every night sortie that later localized against its
+    // landmarks was 0.7 m off too. Its reference trajectory (GNSS/INS on a vehicle, ground truth
+    // in the simulator) is the frame the first session was posed in, so it is posed by that, the
+    // same way and without an adjustment (there is no map observation to adjust against).
+    result.decision.reason += "; no frame localized: posed by the sortie's reference trajectory";
+    map::RichSessionInput input = BuildFromReference(sortie, path, options, &result);
+    result.vertices_rms_gt_before_m = result.vertices_rms_gt_m = VerticesRmsGt(sortie, input.vertices);
+    p.input = std::move(input);
+    return p;
+  }
   const std::vector<std::optional<geometry::Rigid3d>> poses = FramePoses(run, sortie);
   std::vector<Keyframe> keyframes;
   std::vector<map::NewObservation> existing;
@@ -165,6 +195,7 @@ Prepared PrepareUpdate(const map::Map& map, io::Sortie& sortie, const std::files
     const io::SortieFrame& frame = sortie.frames[k];
     Keyframe keyframe{frame.stamp_ns, *poses[k], frame.features, {}};
     if (r.localized) {
+      ++result.vertices_localized;
       keyframe.exclude.resize(sortie.rig.size());
       std::set<std::pair<uint32_t, uint32_t>> used;  // (camera, keypoint): one landmark each
       for (const localization::KeypointObservation& o : r.keypoint_observations) {
@@ -188,6 +219,11 @@ Prepared PrepareUpdate(const map::Map& map, io::Sortie& sortie, const std::files
   if (keyframes.empty()) {
     throw InputError(path.string() + ": none of its " + std::to_string(sortie.frames.size()) +
                      " frames could be placed in the map (no localization succeeded and no ground truth to start from)");
+  }
+  result.placement = result.vertices_localized == 0 ? Placement::kOdometry : Placement::kLocalization;
+  if (result.vertices_localized == 0) {
+    result.decision.reason += "; no frame localized and no reference trajectory: placed by odometry from the first "
+                              "frame's prior alone, so its landmarks carry the odometry's drift";
   }
   SessionBuild build;
   {
@@ -281,6 +317,20 @@ bool UpdateOptions::Check(std::string* why) const {
   if (!session.Check(&inner)) return fail("session builder: " + inner);
   if (!adjustment.Check(&inner)) return fail(inner);
   return true;
+}
+
+std::string_view PlacementName(Placement placement) {
+  switch (placement) {
+    case Placement::kNone:
+      return "none";
+    case Placement::kLocalization:
+      return "localization";
+    case Placement::kReference:
+      return "reference";
+    case Placement::kOdometry:
+      return "odometry";
+  }
+  return "unknown";
 }
 
 std::string_view UpdateKindName(UpdateKind kind) {

@@ -61,11 +61,16 @@ struct UpdateOptions {
   // cover the sortie (the paper's 10 cm, an upper bound of the localization precision with this
   // sensor suite).
   double threshold_m = 0.10;
-  // A sortie lost for more than a tenth of its frames is not covered either, whatever the RMS of
-  // the frames that did localize: the RMS is measured on the localized frames only, and a map
-  // that loses the vehicle every few seconds lacks landmarks of that appearance. 0.9 leaves room
-  // for the odd frame lost to motion blur or an occlusion.
-  double min_localized_fraction = 0.9;
+  // A sortie lost for more than a twentieth of its frames is not covered either, whatever the RMS
+  // of the frames that did localize: the RMS is measured on the localized frames only, and a map
+  // that loses the vehicle every few seconds lacks landmarks of that appearance. A covered sortie
+  // loses no frame (measured: every City sortie from 12:15 to 17:15, every KITTI 07 and EuRoC
+  // V1_01 frame), so 0.95 only leaves room for the odd frame lost to blur or an occlusion. It was
+  // 0.9, which let the City's 17:22 sortie (0.901 localized) pass as covered: the 17:30 sortie
+  // then localized nowhere, became a rich session placed by odometry alone, and every night
+  // sortie after it localized 0.7 m off the true frame (rms_gt); with 17:22 a rich session, the
+  // night localizes at 2-3 cm (bench/map_update/README.md).
+  double min_localized_fraction = 0.95;
   // The offline localization. Offline there is no downlink to budget, so every candidate is used:
   // Omega(f_0, 1.0), the paper's reference policy (see OfflineLocalizationOptions). The decision is
   // then about the map's coverage, not about the online selection.
@@ -136,11 +141,27 @@ struct AdjustmentSummary {
   double seconds = 0.0;
 };
 
+// How the vertices of a new rich session were posed in the map frame.
+enum class Placement : int32_t {
+  kNone = 0,          // an observation session: no vertex
+  kLocalization = 1,  // by the offline localization against the map, dead-reckoned where it was lost
+  kReference = 2,     // by the sortie's reference trajectory (the first session; a sortie that
+                      // localized nowhere but carries one)
+  kOdometry = 3,      // localized nowhere and no reference: odometry from the first frame's prior
+};
+
+// "none", "localization", "reference", "odometry".
+std::string_view PlacementName(Placement placement);
+
 struct UpdateResult {
   UpdateDecision decision;
+  Placement placement = Placement::kNone;
   map::SessionId session;
   map::MapVersion version = 0;
   size_t vertices_added = 0;
+  // Rich sessions placed by localization: vertices whose pose came from a localization against
+  // the map; the others are dead-reckoned.
+  size_t vertices_localized = 0;
   size_t landmarks_added = 0;
   size_t landmarks_reobserved = 0;  // existing landmarks with observations (rich) or marks (observation)
   size_t observations_added = 0;    // keypoint observations of the new session
@@ -160,7 +181,10 @@ struct UpdateResult {
 // Updates the map in `store` (opened for writing) with the sortie at `sortie`: reads it (features
 // extracted when it has images), checks its rig against the map (localization::CheckSortieRig),
 // localizes it offline, decides, and commits one session. A store without sessions gets the first
-// session from the sortie's ground truth. Throws InputError for options that do not Check, a
+// session from the sortie's ground truth. A rich session is posed by the localization (frames
+// where it was lost dead-reckoned from the last fix, then adjusted against the fixed map); one
+// that localized nowhere by its reference trajectory when it has one (see Placement), else by
+// odometry from the first frame's prior, which the reason then says. Throws InputError for options that do not Check, a
 // sortie that cannot be read (the reader's errors), a rig the map was not built with, a first
 // sortie without ground truth, a rich session from which no landmark can be triangulated, or a
 // rich session none of whose frames could be placed in the map; the store is untouched then.
