@@ -321,14 +321,22 @@ int main(int argc, char** argv) {
       so.solver = summ::SummarizerSolver::kCbc;
       const double cpu0 = CpuSeconds();
       const summ::SummarizationResult r = summ::Summarize(p, ids, 0, so);
-      doc["cbc"] = ResultJson(r, CpuSeconds() - cpu0);
+      const double cpu_s = CpuSeconds() - cpu0;
+      doc["cbc"] = ResultJson(r, cpu_s);
       doc["cbc"]["selection"] = SelectionProfile(m, r);
+      // The limit is a promise about the wall clock of the whole call (the rounding heuristic,
+      // the root LP and branch and cut): how far past it did the call end?
+      doc["cbc"]["time_limit_s"] = time_limit_s;
+      doc["cbc"]["seconds_over_limit"] = r.solve_seconds - time_limit_s;
       cbc_objective = r.objective;
       cbc_bound = r.bound;
       cbc_seconds = r.solve_seconds;
-      std::fprintf(stderr, "cbc     %-18s %8.2f s  objective %.6f  bound %.6f  gap %.5f %%  slack %llu\n",
-                   std::string(summ::StatusName(r.status)).c_str(), r.solve_seconds, r.objective,
-                   r.bound, 100 * r.gap, static_cast<unsigned long long>(r.total_slack));
+      std::fprintf(stderr,
+                   "cbc     %-18s %8.2f s wall (limit %.0f s, %+.2f s; cpu %.2f s)  objective %.6f  bound %.6f  "
+                   "gap %.5f %%  slack %llu\n        %s\n",
+                   std::string(summ::StatusName(r.status)).c_str(), r.solve_seconds, time_limit_s,
+                   r.solve_seconds - time_limit_s, cpu_s, r.objective, r.bound, 100 * r.gap,
+                   static_cast<unsigned long long>(r.total_slack), r.message.c_str());
     }
     if (wants("ipopt")) {
       so.solver = summ::SummarizerSolver::kIpopt;

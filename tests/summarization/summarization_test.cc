@@ -277,6 +277,42 @@ TEST(SummarizeTest, MapUnderBudgetIsUnchanged) {
   }
 }
 
+// The time limit binds CBC's root LP too. 20,000 landmarks seen by runs of up to 8 of 2,000
+// vertices, budget 8,000: at b = 18 a fifth of the vertices are short under the best-scored
+// selection (the root LP goes to the dual simplex), at b = 30 almost all (to the barrier). The
+// root LP alone takes 0.1-0.25 s there (measured), the limit is 1 ms, so Clp is stopped in it
+// whatever the machine.
+TEST(SummarizeTest, CbcTimeLimitInterruptsTheRootLp) {
+  const map::Map m = RandomMap(20000, 2000, 8, 1);
+  for (const uint32_t b : {18u, 30u}) {
+    SummarizerOptions o = Options(8000, b, SummarizerSolver::kCbc);
+    const SummarizationProblem p = BuildProblem(m, o.problem);
+    std::vector<double> by_cost(p.num_columns());
+    for (uint32_t i = 0; i < p.num_columns(); ++i) by_cost[i] = -p.cost[i];
+    const double heuristic = Evaluate(p, RoundAndRepair(p, by_cost)).objective;
+    // Coverage binds: the zero-multiplier bound does not prove the heuristic's selection, so
+    // there is an LP to solve.
+    ASSERT_GT(heuristic, LagrangianBound(p, {}) + 1.0) << "b = " << b;
+    o.time_limit_s = 1e-3;
+    const SummarizationResult r = Summarize(m, o);
+    EXPECT_EQ(r.status, SummaryStatus::kHeuristicFallback) << "b = " << b << ": " << r.message;
+    EXPECT_NE(r.message.find("root LP hit the time limit"), std::string::npos) << r.message;
+    EXPECT_EQ(r.kept.size(), 8000u) << "b = " << b;
+    EXPECT_EQ(r.kept.size() + r.removed.size(), 20000u) << "b = " << b;
+    // It is the rounding heuristic's selection (the same selection, evaluated the same way).
+    EXPECT_DOUBLE_EQ(r.objective, heuristic) << "b = " << b;
+    EXPECT_LE(r.bound, r.objective) << "b = " << b;
+    // The bound (from the duals of the interrupted LP) is a bound on the optimum, which CBC
+    // proves within a generous limit (0.4 s measured).
+    o.time_limit_s = 60.0;
+    const SummarizationResult optimal = Summarize(m, o);
+    ASSERT_EQ(optimal.status, SummaryStatus::kOptimal) << optimal.message;
+    // Objectives are sums of 8,000 costs of magnitude <= 2 and slacks of 10: 1e-6 is rounding.
+    EXPECT_LE(r.bound, optimal.objective + 1e-6) << "b = " << b;
+    EXPECT_GE(r.objective, optimal.objective - 1e-6) << "b = " << b;
+  }
+}
+
 TEST(LagrangianBoundTest, AnyMultipliersBoundTheOptimum) {
   std::mt19937_64 rng(7);
   for (uint64_t seed = 20; seed < 26; ++seed) {

@@ -3,14 +3,18 @@
 // solving the integer program of problem.h, with one of two back-ends, and commit the removal as
 // one new map version.
 //
-//  - kCbc: the exact MILP with COIN-OR CBC (branch and cut), under a wall-clock time limit. It
-//    starts from the rounding heuristic's selection (a MIP start), so it returns at least that.
-//    When CBC stops at the limit with an incumbent, that incumbent is returned with its gap;
-//    without one, the heuristic's selection is returned and the status says so. The limit binds
-//    CBC's branch and cut; its root LP (Clp dual simplex) cannot be interrupted through the C
-//    interface and may overrun it on instances where coverage binds at many vertices (measured
-//    in bench/summarization). When the heuristic is already certified within mip_gap by the
-//    Lagrangian bound, CBC is not called at all (certify_start).
+//  - kCbc: the exact MILP with COIN-OR CBC (branch and cut), under a wall-clock time limit that
+//    covers its root LP too. It starts from the rounding heuristic's selection (CBC's first
+//    incumbent), so it returns at least that. The root LP is solved first, by Clp's dual simplex
+//    or, when coverage binds at many vertices, its barrier, and Clp stops it at the limit: then
+//    the heuristic's selection is returned (kHeuristicFallback, the message says so) with the
+//    Lagrangian bound of the interrupted LP's duals. When the LP bound proves the selection within
+//    mip_gap, it is returned as optimal without branch and cut. Otherwise branch and cut starts
+//    from the LP's optimal basis with the time that remains; CBC checks its limit between steps
+//    (heuristic passes, rounds of cuts, its own setup), so this part can end some seconds late
+//    (measured in bench/summarization). When CBC stops at the limit with an incumbent, that
+//    incumbent is returned with its gap. When the heuristic is already certified within mip_gap
+//    by the zero-multiplier Lagrangian bound, CBC is not called at all (certify_start).
 //  - kIpopt: the continuous relaxation (0 ≤ x ≤ 1, ζ ≥ 0) with Ipopt's interior-point method, then
 //    RoundAndRepair from the fractional x. The bound is the Lagrangian bound of the relaxation's
 //    row multipliers, so the reported gap is a certified upper bound on the distance to the
@@ -42,7 +46,8 @@ enum class SummaryStatus {
   kUnderBudget,        // the map holds at most `budget` landmarks: nothing removed, no solve
   kOptimal,            // CBC proved optimality (within mip_gap)
   kTimeLimit,          // stopped at the time limit with an incumbent (CBC) or an iterate (Ipopt)
-  kHeuristicFallback,  // CBC had no incumbent of its own: the rounding heuristic's selection
+  kHeuristicFallback,  // CBC had no incumbent of its own (e.g. the root LP hit the time limit):
+                       // the rounding heuristic's selection
   kRounded,            // Ipopt solved the relaxation; its solution was rounded and repaired
 };
 
@@ -52,8 +57,8 @@ std::string_view StatusName(SummaryStatus status);
 struct SummarizerOptions {
   ProblemOptions problem;  // budget, b, weights of q, λ
   SummarizerSolver solver = SummarizerSolver::kCbc;
-  // Wall-clock limit of the solver call in seconds, > 0 (CBC: branch and cut, see above; Ipopt:
-  // checked after every interior-point iteration, the last iterate is then rounded).
+  // Wall-clock limit of the solver call in seconds, > 0 (CBC: its root LP and branch and cut, see
+  // above; Ipopt: checked after every interior-point iteration, the last iterate is then rounded).
   double time_limit_s = 60.0;
   // CBC stops once (objective - bound) / |objective| <= mip_gap (0: prove optimality).
   double mip_gap = 1e-4;
@@ -64,7 +69,8 @@ struct SummarizerOptions {
   // certified optimal and CBC is not run (the common case when coverage does not bind).
   bool certify_start = true;
   // Extra CBC command-line parameters (name, value), e.g. {"preprocess", "off"}, applied after
-  // the defaults; for experiments and benchmarks.
+  // the defaults to branch and cut (the root LP is solved before it, with CBC's Clp settings);
+  // for experiments and benchmarks.
   std::vector<std::pair<std::string, std::string>> cbc_parameters;
   // Let the solvers print their logs (stdout); otherwise they are silent.
   bool verbose = false;
