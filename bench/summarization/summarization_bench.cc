@@ -1,7 +1,7 @@
 // The summarization ILP at the scale of the paper's Parking Lot map: a synthetic map (default
 // 350k landmarks, 10k vertices, 3 rich + 2 observation sessions, ~5M observations) summarized to
 // a budget (default 150k) by
-//   - CBC (exact MILP under a time limit): time, objective, bound, gap;
+//   - CBC (exact MILP under a time limit): wall time against the limit, objective, bound, gap;
 //   - Ipopt (relaxation + rounding and repair): time, gap to its own bound and to CBC's;
 //   - lp_solve 5.5 (the solver of the maplab peer) on the same formulation, with set_timeout:
 //     time, objective, and the ratios to CBC.
