@@ -443,6 +443,42 @@ TEST_F(Simulated, ASortieOfAnotherRigIsRefusedAndTheMapIsUnchanged) {
   EXPECT_EQ(map::MapStore::Open(map_path, map::OpenMode::kReadOnly).version(), version);
 }
 
+// A sortie that localizes nowhere and whose reference trajectory ends after its first frames
+// cannot be posed by it: it is placed by odometry from the first frame's prior, and the decision
+// says that its landmarks carry the odometry's drift.
+TEST_F(Simulated, ALostSortieWithoutAWholeReferenceIsPlacedByOdometryAndSaysSo) {
+  const fs::path map_path = SmallMap("odometry.db");
+  const io::Sortie night = io::ReadSortie(Sortie("sortie_04"), io::ParseFrameSlice("0:60"));
+  ASSERT_FALSE(night.odometry.empty());
+  const fs::path short_reference = *dir_ / "night_short_reference.mcap";
+  {
+    io::RecordingWriter writer = io::RecordingWriter::Open(short_reference);
+    writer.Write(io::topics::kRig, night.rig_message, "state");
+    for (const msg::WheelOdometry& o : night.odometry) writer.Write(io::topics::kWheelOdometry, o);
+    for (size_t k = 0; k < 3; ++k) {
+      const geometry::Rigid3d pose = *night.GroundTruthAt(night.frames[k].stamp_ns);
+      msg::PoseStamped p;
+      p.header.stamp_ns = night.frames[k].stamp_ns;
+      p.pose.position = pose.translation;
+      p.pose.orientation = pose.rotation;
+      writer.Write(io::topics::kGroundTruthPose, p);
+    }
+    for (const io::SortieFrame& f : night.frames) writer.Write(io::topics::kFeatures, f.features);
+    writer.Close();
+  }
+  const UpdateResult r = UpdateMapFile(map_path, short_reference, QuietOptions());
+  ASSERT_EQ(r.decision.kind, UpdateKind::kRich) << r.decision.reason;
+  EXPECT_EQ(r.decision.localized_fraction, 0.0);
+  EXPECT_EQ(r.placement, Placement::kOdometry);
+  EXPECT_EQ(r.vertices_localized, 0u);
+  EXPECT_NE(r.decision.reason.find("odometry's drift"), std::string::npos) << r.decision.reason;
+  EXPECT_GT(r.landmarks_added, 0u);
+  // The reason is stored with the session.
+  const map::Map after = LoadMap(map_path);
+  EXPECT_NE(after.FindSession(r.session)->decision.find("odometry's drift"), std::string::npos);
+  map::CheckInvariants(after);
+}
+
 TEST_F(Simulated, ACorruptSortieLeavesTheMapUnchanged) {
   const fs::path map_path = SmallMap("corrupt.db");
   const std::string sortie = FileBytes(Sortie("sortie_01"));

@@ -100,6 +100,13 @@ std::string SessionName(const std::filesystem::path& sortie, const UpdateOptions
   return options.session_name.empty() ? sortie.stem().string() : options.session_name;
 }
 
+// Whether the sortie's reference trajectory spans every frame (what GroundTruthKeyframes needs).
+bool ReferenceSpansFrames(const io::Sortie& sortie) {
+  return !sortie.frames.empty() && std::all_of(sortie.frames.begin(), sortie.frames.end(), [&](const io::SortieFrame& f) {
+    return sortie.GroundTruthAt(f.stamp_ns).has_value();
+  });
+}
+
 // A rich session posed by the sortie's reference trajectory (its ground truth, the frame of the
 // map): the first session, and a sortie that localized nowhere. `result->decision` must be final,
 // it is stored with the session.
@@ -173,7 +180,7 @@ Prepared PrepareUpdate(const map::Map& map, io::Sortie& sortie, const std::files
   const bool localized_nowhere =
       std::none_of(run.iterations.begin(), run.iterations.end(),
                    [](const localization::SortieIteration& it) { return it.result.localized; });
-  if (localized_nowhere && !sortie.ground_truth.empty()) {
+  if (localized_nowhere && ReferenceSpansFrames(sortie)) {
     // Nothing ties the sortie to the map, and odometry from the first frame's prior drifts: the
     // City's 17:30 sortie, lost against the day map, was placed 1.7 m RMS off the true frame by it
     // (0.7 m after the adjustment), and every night sortie that later localized against its
