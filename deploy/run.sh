@@ -6,7 +6,10 @@
 #   3. the reference absolute pose error of the shared KITTI 00 trajectories reproduced,
 #   4. the localization pipeline on the simulator's quick scenario: a map from the midday sortie,
 #      then an afternoon sortie (covered) and a night sortie (not covered) localized against it
-#      with appearance-based landmark selection, Omega(f_rank, 0.2).
+#      with appearance-based landmark selection, Omega(f_rank, 0.2),
+#   5. the map update on the same scenario: every sortie ingested in time order (rich or
+#      observation session, summarization to a budget after a rich one), then the night sortie
+#      localized again against the grown map.
 # Results go to build/main/ (PERENNIAL_OUT overrides); the data folder is PERENNIAL_DATA_DIR
 # (default ../shared/data).
 set -euo pipefail
@@ -43,6 +46,19 @@ for sortie in "$OUT"/quick/sortie_01_*.mcap "$OUT"/quick/sortie_04_*.mcap; do
   echo "-- $(basename "$sortie")" >&2
   "$BIN" localize --map "$OUT/quick_map.db" --sortie "$sortie" --ranking frank --sr 0.2 --reference \
     --out "$OUT/$(basename "$sortie" .mcap).localize.json" | tee "$OUT/$(basename "$sortie" .mcap).summary.json"
+done
+step "grow a map from the quick scenario's sorties in time order (perennial ingest, budget 9000: the first session has 8,859 landmarks, the night adds its own)"
+rm -f "$OUT/quick_grown.db"
+for sortie in "$OUT"/quick/sortie_*.mcap; do
+  echo "-- $(basename "$sortie")" >&2
+  "$BIN" ingest --map "$OUT/quick_grown.db" --sortie "$sortie" --budget 9000 \
+    | tee "$OUT/$(basename "$sortie" .mcap).ingest.json"
+done
+"$BIN" map info "$OUT/quick_grown.db" > "$OUT/quick_grown.info.json"
+for sortie in "$OUT"/quick/sortie_04_*.mcap; do
+  echo "-- $(basename "$sortie") against the grown map" >&2
+  "$BIN" localize --map "$OUT/quick_grown.db" --sortie "$sortie" --ranking frank --sr 0.2 --reference \
+    | tee "$OUT/$(basename "$sortie" .mcap).grown.summary.json"
 done
 echo >&2
 echo "run: results in $OUT" >&2
