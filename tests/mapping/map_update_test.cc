@@ -182,8 +182,8 @@ class MapUpdate : public Simulated {
     s.after_first = LoadMap(s.map_path);
     s.afternoon = UpdateMapFile(s.map_path, Sortie("sortie_01"), options);
     s.after_afternoon = LoadMap(s.map_path);
-    // The night, added to a map of daylight only: not one frame localizes, so the session is
-    // posed by dead-reckoning from the depot's fix and held to the map by nothing but that.
+    // The night, added to a map of daylight only: not one frame localizes, so nothing ties the
+    // session to the map and it is posed by its reference trajectory, as the first session is.
     fs::copy_file(s.map_path, *dir_ / "daylight.db");
     s.lost_night = UpdateMapFile(*dir_ / "daylight.db", Sortie("sortie_04"), options);
     s.lost_night_map = LoadMap(*dir_ / "daylight.db");

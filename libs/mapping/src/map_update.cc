@@ -229,8 +229,8 @@ Prepared PrepareUpdate(const map::Map& map, io::Sortie& sortie, const std::files
   }
   result.placement = result.vertices_localized == 0 ? Placement::kOdometry : Placement::kLocalization;
   if (result.vertices_localized == 0) {
-    result.decision.reason += "; no frame localized and no reference trajectory: placed by odometry from the first "
-                              "frame's prior alone, so its landmarks carry the odometry's drift";
+    result.decision.reason += "; no frame localized and no reference trajectory over all its frames: placed by "
+                              "odometry from the first frame's prior alone, so its landmarks carry the odometry's drift";
   }
   SessionBuild build;
   {

@@ -147,7 +147,8 @@ enum class Placement : int32_t {
   kLocalization = 1,  // by the offline localization against the map, dead-reckoned where it was lost
   kReference = 2,     // by the sortie's reference trajectory (the first session; a sortie that
                       // localized nowhere but carries one)
-  kOdometry = 3,      // localized nowhere and no reference: odometry from the first frame's prior
+  kOdometry = 3,      // localized nowhere and no reference over all its frames: odometry from the
+                      // first frame's prior
 };
 
 // "none", "localization", "reference", "odometry".
