@@ -1,4 +1,4 @@
-// One whole localization iteration, Localizer::Step, at the size of the paper's loop: the
+// One whole localization iteration (LandmarkSelector::Select, then PoseTracker's matching and solve), at the size of the paper's loop: the
 // simulator's rig of four 640 x 400 fish-eyes with 500 keypoints each, ~20k candidate landmarks
 // within the candidate radius, S_k capped at 1800 landmarks (IROS 2016's m), f_rank with
 // sr = 0.2. Bar (issue 4): 100 Hz or more on one core; the paper ran at more than 5 Hz.
@@ -16,12 +16,12 @@
 // the true motion and an odometry error (sigma 3 cm per axis in the plane, 0.5 degrees in yaw).
 //
 // Two passes over the same path:
-//   step   Localizer::Step as the loop calls it; the figures of the bar.
-//   split  the same iteration from the public pieces in localizer.cc's order (candidates,
+//   step   the selector and the tracker as the loop and the services call them; the figures of the bar.
+//   split  the same iteration from the public pieces in pose_tracker.cc's order (candidates,
 //          Ranker::Select, prediction, GuidedMatcher, PoseSolver::Solve, then the same again
 //          around the refined pose with rematch_radius_px, Ranker::Feedback), each timed; it must
 //          reproduce the poses of the step pass (checked and printed), or it no longer mirrors
-//          localizer.cc.
+//          pose_tracker.cc.
 // Both time thread CPU (the bar is "one core"; wall time on a shared machine also counts
 // preemption), process CPU (equal unless a library started threads) and wall time.
 //
@@ -39,6 +39,7 @@
 #include <cstdio>
 #include <fstream>
 #include <limits>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <random>
@@ -48,7 +49,7 @@
 
 #include "perennial/common/error.h"
 #include "perennial/features/guided_matching.h"
-#include "perennial/localization/localizer.h"
+#include "perennial/localization/sortie_localizer.h"
 #include "perennial/localization/pose_solver.h"
 #include "perennial/localization/ranking.h"
 #include "perennial/localization/selection.h"
@@ -449,22 +450,44 @@ struct StepPass {
   std::vector<double> reported_ms;  // IterationResult::seconds
 };
 
-StepPass RunStep(const Scene& scene, const SceneOptions& o, const loc::LocalizerOptions& options) {
+// The loop's objects as the services run them: the selector answers the tracker's request, the
+// tracker matches and solves. The prior chain reaches the tracker as wheel odometry (the true
+// motion with its error), so its prior is PriorChain's; relocalization is off, as the bar is about
+// the tracking iteration.
+StepPass RunStep(const Scene& scene, const SceneOptions& o, const loc::SortieLocalizerOptions& options) {
   StepPass pass;
-  loc::Localizer localizer(scene.map, scene.rig, options);
+  loc::LandmarkSelector selector(std::shared_ptr<const pm::Map>(&scene.map, [](const pm::Map*) {}), options.selector);
+  loc::PoseTrackerOptions tracker_options = options.tracker;
+  tracker_options.relocalize_on_failure = false;
+  tracker_options.relocalize_after_lost = std::numeric_limits<uint32_t>::max();
+  loc::PoseTracker tracker(scene.rig, tracker_options);
   PriorChain priors(scene, o.seed);
+  Rigid3d last;
   for (int k = 0; k < o.iterations; ++k) {
     const Frame f = MakeFrame(scene, o, k);
     const Rigid3d prior = priors.Next(k);
+    if (k == 0) {
+      tracker.SetInitialPose(prior);
+    } else {
+      msg::WheelOdometry odometry;
+      odometry.start_stamp_ns = static_cast<int64_t>(k - 1) * 80000000;
+      odometry.header.stamp_ns = f.frame.header.stamp_ns;
+      const Rigid3d motion = last.Inverse() * prior;
+      odometry.previous_from_current.position = motion.translation;
+      odometry.previous_from_current.orientation = motion.rotation;
+      tracker.AddOdometry(odometry);
+    }
     const Clocks start = Clocks::Now();
-    const loc::IterationResult r = localizer.Step(f.frame, prior);
+    const loc::IterationResult r =
+        tracker.Run(f.frame, [&](const loc::SelectionRequest& request) { return selector.Select("bench", request); });
     pass.total.Add(Clocks::Now() - start);
     pass.reported_ms.push_back(1e3 * r.seconds);
     priors.Close(r.map_from_body);
+    last = r.map_from_body;
     IterationRecord rec;
     rec.localized = r.localized;
     rec.pose = r.map_from_body;
-    rec.prior_error = ErrorOf(prior, scene.truth[static_cast<size_t>(k)]);
+    rec.prior_error = ErrorOf(r.prior_map_from_body, scene.truth[static_cast<size_t>(k)]);
     rec.error = ErrorOf(r.map_from_body, scene.truth[static_cast<size_t>(k)]);
     rec.candidates = r.candidates;
     rec.selected = r.selected;
@@ -479,7 +502,7 @@ StepPass RunStep(const Scene& scene, const SceneOptions& o, const loc::Localizer
 struct SplitPass {
   std::vector<IterationRecord> records;
   Samples candidates, select, feedback, total;
-  // Per MatchAndSolve call of localizer.cc: [0] around the prior, [1] the re-match around the
+  // Per MatchAndSolve call of pose_tracker.cc: [0] around the prior, [1] the re-match around the
   // refined pose (only iterations whose first solve succeeded and rematch_radius_px > 0).
   Samples predict[2], match[2], solve[2];
   std::vector<double> ransac_ms[2], refine_ms[2], matches[2];
@@ -487,7 +510,7 @@ struct SplitPass {
   std::vector<double> wrong_match_fraction, wrong_inlier_fraction;
 };
 
-// localizer.cc's MatchAndSolve, from the same public pieces, timed piece by piece.
+// pose_tracker.cc's MatchAndSolve, from the same public pieces, timed piece by piece.
 struct Solved {
   loc::PoseSolverSummary summary;
   std::vector<uint32_t> correspondence_landmark;
@@ -496,7 +519,7 @@ struct Solved {
   size_t matches = 0;
 };
 
-Solved MatchAndSolve(const Scene& scene, const Frame& f, const loc::LocalizerOptions& options,
+Solved MatchAndSolve(const Scene& scene, const Frame& f, const loc::SortieLocalizerOptions& options,
                      const loc::PoseSolver& solver, const Rigid3d& prior, const std::vector<uint32_t>& landmarks,
                      double radius_px, Clocks* predict, Clocks* match, Clocks* solve) {
   const pm::Map& map = scene.map;
@@ -510,7 +533,7 @@ Solved MatchAndSolve(const Scene& scene, const Frame& f, const loc::LocalizerOpt
   }
   std::vector<loc::PoseCorrespondence> correspondences;
   std::vector<Eigen::Vector2d> predicted(landmarks.size());
-  perennial::features::GuidedMatchOptions matching = options.matching;
+  perennial::features::GuidedMatchOptions matching = options.tracker.matching;
   matching.radius_px = radius_px;
   Clocks mark = Clocks::Now();
   *predict += mark - start;
@@ -549,12 +572,12 @@ Solved MatchAndSolve(const Scene& scene, const Frame& f, const loc::LocalizerOpt
   return out;
 }
 
-// localizer.cc's Step and Track.
-SplitPass RunSplit(const Scene& scene, const SceneOptions& o, const loc::LocalizerOptions& options) {
+// pose_tracker.cc's Step and Track.
+SplitPass RunSplit(const Scene& scene, const SceneOptions& o, const loc::SortieLocalizerOptions& options) {
   SplitPass pass;
   const pm::Map& map = scene.map;
-  loc::Ranker ranker(map, options.ranker);
-  const loc::PoseSolver solver(scene.rig, options.solver);
+  loc::Ranker ranker(map, options.selector.ranker);
+  const loc::PoseSolver solver(scene.rig, options.tracker.solver);
   PriorChain priors(scene, o.seed);
   for (int k = 0; k < o.iterations; ++k) {
     const Frame f = MakeFrame(scene, o, k);
@@ -563,11 +586,11 @@ SplitPass RunSplit(const Scene& scene, const SceneOptions& o, const loc::Localiz
     rec.pose = prior;
     Clocks predict[2] = {}, match[2] = {}, solve[2] = {};
     const Clocks t0 = Clocks::Now();
-    const std::vector<uint32_t> candidates = map.CandidateLandmarkIndices(prior.translation, options.candidate_radius_m);
+    const std::vector<uint32_t> candidates = map.CandidateLandmarkIndices(prior.translation, options.selector.candidate_radius_m);
     const Clocks t1 = Clocks::Now();
     const loc::RankedSelection selection = ranker.Select(candidates);
     const Clocks t2 = Clocks::Now();
-    Solved first = MatchAndSolve(scene, f, options, solver, prior, selection.selected, options.matching.radius_px,
+    Solved first = MatchAndSolve(scene, f, options, solver, prior, selection.selected, options.tracker.matching.radius_px,
                                  &predict[0], &match[0], &solve[0]);
     const auto record = [&](int p, const Solved& call) {
       pass.ransac_ms[p].push_back(1e3 * call.summary.ransac_seconds);
@@ -580,15 +603,15 @@ SplitPass RunSplit(const Scene& scene, const SceneOptions& o, const loc::Localiz
     record(0, first);
     bool rematched = false;
     Solved solved;
-    // Localizer::Track: re-match only when the first solve rejected enough of its matches (its
+    // PoseTracker::Track: re-match only when the first solve rejected enough of its matches (its
     // further passes, while the pose moves by more than 1 cm, are not mirrored: the split check
     // below would flag a scene that needs them).
-    if (first.summary.success() && options.rematch_radius_px > 0.0 &&
+    if (first.summary.success() && options.tracker.rematch_radius_px > 0.0 &&
         static_cast<double>(first.summary.inliers.size()) <
-            options.rematch_below_inlier_share * static_cast<double>(first.matches)) {
+            options.tracker.rematch_below_inlier_share * static_cast<double>(first.matches)) {
       rematched = true;
       Solved second = MatchAndSolve(scene, f, options, solver, first.summary.map_from_body, selection.selected,
-                                    options.rematch_radius_px, &predict[1], &match[1], &solve[1]);
+                                    options.tracker.rematch_radius_px, &predict[1], &match[1], &solve[1]);
       record(1, second);
       solved = second.summary.success() ? std::move(second) : std::move(first);
     } else {
@@ -707,9 +730,9 @@ void PrintRow(const char* name, const Samples& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"One localization iteration (Localizer::Step) on a synthetic road scene, against the 100 Hz bar"};
+  CLI::App app{"One localization iteration (the tracker's iteration) on a synthetic road scene, against the 100 Hz bar"};
   SceneOptions scene_options;
-  loc::LocalizerOptions options;
+  loc::SortieLocalizerOptions options;
   size_t selected = 1800;
   double selection_ratio = 0.2;
   int warmup = 10;
@@ -737,7 +760,7 @@ int main(int argc, char** argv) {
                  "share of landmarks in facade rows of six sharing a prototype descriptor")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));
-  app.add_option("--rematch-radius-px", options.rematch_radius_px,
+  app.add_option("--rematch-radius-px", options.tracker.rematch_radius_px,
                  "LocalizerOptions::rematch_radius_px: the second matching pass (0: off)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 100.0));
@@ -749,13 +772,13 @@ int main(int argc, char** argv) {
     return 1;
   }
 
-  options.candidate_radius_m = 30.0;
-  options.ranker.function = loc::RankingFunction::kRank;
-  options.ranker.selection.selection_ratio = selection_ratio;
-  options.ranker.selection.max_landmarks = selected;
+  options.selector.candidate_radius_m = 30.0;
+  options.selector.ranker.function = loc::RankingFunction::kRank;
+  options.selector.ranker.selection.selection_ratio = selection_ratio;
+  options.selector.ranker.selection.max_landmarks = selected;
   // The simulator's keypoint noise.
-  options.solver.keypoint_sigma_px = perennial::sim::CameraOptions{}.pixel_noise_px;
-  scene_options.candidate_radius_m = options.candidate_radius_m;
+  options.tracker.solver.keypoint_sigma_px = perennial::sim::CameraOptions{}.pixel_noise_px;
+  scene_options.candidate_radius_m = options.selector.candidate_radius_m;
   {
     std::string why;
     if (!options.Check(&why)) {
@@ -820,11 +843,11 @@ int main(int argc, char** argv) {
                1e3 * quality.rotation_deg.median, 1e3 * quality.rotation_deg.p95, 1e3 * quality.rotation_deg.max,
                1e3 * quality.prior_position_m.median, 1e3 * quality.prior_rotation_deg.median);
   std::fprintf(stderr, "  split pass reproduces step: %s (max pose difference %.2e m, %zu status mismatches)\n",
-               reproduces ? "yes" : "NO: it no longer mirrors localizer.cc", max_pose_difference_m,
+               reproduces ? "yes" : "NO: it no longer mirrors pose_tracker.cc", max_pose_difference_m,
                status_mismatches);
   std::fprintf(stderr, "\n  %-26s %8s %8s %8s %8s | %8s | %8s %8s\n", "ms", "cpu med", "cpu p95", "cpu max",
                "cpu mean", "proc med", "wall med", "wall p95");
-  PrintRow("Localizer::Step", step_total);
+  PrintRow("the tracker's iteration", step_total);
   PrintRow("split: candidates", Steady(split.candidates, warmup));
   PrintRow("split: Ranker::Select", Steady(split.select, warmup));
   PrintRow("split: gather + predict", Steady(split.predict[0], warmup));
@@ -870,7 +893,7 @@ int main(int argc, char** argv) {
         {"target_candidates", scene_options.target_candidates},
         {"max_landmarks", selected},
         {"selection_ratio", selection_ratio},
-        {"candidate_radius_m", options.candidate_radius_m},
+        {"candidate_radius_m", options.selector.candidate_radius_m},
         {"step_m", scene_options.step_m},
         {"seed", scene_options.seed},
         {"facade_fraction", scene_options.facade_fraction},
@@ -913,7 +936,7 @@ int main(int argc, char** argv) {
         {"rematch_refinement_iterations", ToJson(ceres_iterations[1])},
         {"feedback", Steady(split.feedback, warmup).ToJsonMs()},
         {"total", Steady(split.total, warmup).ToJsonMs()},
-        {"rematch_radius_px", options.rematch_radius_px}}},
+        {"rematch_radius_px", options.tracker.rematch_radius_px}}},
       {"split_reproduces_step",
        {{"reproduces", reproduces},
         {"max_pose_difference_m", max_pose_difference_m},

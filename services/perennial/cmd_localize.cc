@@ -45,11 +45,11 @@ void Run(const LocalizeArgs& args) {
   features::ExtractSortieFeatures(&sortie, extractor, !args.quiet);
 
   localization::SortieLocalizerOptions options;
-  options.localizer.candidate_radius_m = args.radius;
-  options.localizer.ranker.function = localization::ParseRankingFunction(args.ranking);
-  options.localizer.ranker.selection.selection_ratio = args.sr;
-  if (args.max_landmarks > 0) options.localizer.ranker.selection.max_landmarks = args.max_landmarks;
-  options.localizer.compute_reference = args.reference;
+  options.selector.candidate_radius_m = args.radius;
+  options.selector.ranker.function = localization::ParseRankingFunction(args.ranking);
+  options.selector.ranker.selection.selection_ratio = args.sr;
+  if (args.max_landmarks > 0) options.selector.ranker.selection.max_landmarks = args.max_landmarks;
+  options.tracker.compute_reference = args.reference;
   options.initial = localization::ParseInitialPose(args.initial);
   options.show_progress = !args.quiet;
   const localization::SortieLocalization run = localization::LocalizeSortie(map, sortie, options);

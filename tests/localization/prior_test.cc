@@ -93,7 +93,7 @@ TEST(OdometryIntegrator, AGapIsStandingStillAndOutsideIsUnknown) {
   EXPECT_LT((across->translation - truth.translation).norm(), 1e-12);
   EXPECT_FALSE(odometry.Motion(0, 8 * kStep).has_value());
   EXPECT_FALSE(odometry.Motion(-1, kStep).has_value());
-  EXPECT_FALSE(OdometryIntegrator({}).Motion(0, 0).has_value());
+  EXPECT_FALSE(OdometryIntegrator().Motion(0, 0).has_value());
 }
 
 TEST(OdometryIntegrator, RejectsBadIncrements) {
@@ -111,6 +111,49 @@ TEST(OdometryIntegrator, RejectsBadIncrements) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("increment 0"), std::string::npos) << e.what();
   }
+}
+
+TEST(OdometryIntegrator, IncrementsAddedAsTheyArriveGiveTheBatchResultBitForBit) {
+  const Circle c;
+  std::vector<msg::WheelOdometry> increments = CircleOdometry(c, 50);
+  increments.insert(increments.begin() + 20, Increment(c, 20 * kStep, 20 * kStep));  // instantaneous
+  const OdometryIntegrator batch(increments);
+  OdometryIntegrator live;
+  for (const msg::WheelOdometry& m : increments) live.Add(m);
+  for (int64_t from : {int64_t{0}, 7 * kStep + 3, 33 * kStep}) {
+    const auto a = batch.Motion(from, 49 * kStep + 11);
+    const auto b = live.Motion(from, 49 * kStep + 11);
+    ASSERT_TRUE(a && b);
+    EXPECT_EQ(a->translation, b->translation);
+    EXPECT_EQ(a->rotation.coeffs(), b->rotation.coeffs());
+  }
+}
+
+TEST(OdometryIntegrator, DroppingTheOldKnotsKeepsLaterMotionsExact) {
+  const Circle c;
+  const std::vector<msg::WheelOdometry> increments = CircleOdometry(c, 50);
+  const OdometryIntegrator whole(increments);
+  OdometryIntegrator pruned(increments);
+  const int64_t from = 30 * kStep + kStep / 3;  // inside an increment
+  pruned.DropBefore(from);
+  EXPECT_LE(pruned.start_ns(), from);
+  const auto a = whole.Motion(from, 45 * kStep);
+  const auto b = pruned.Motion(from, 45 * kStep);
+  ASSERT_TRUE(a && b);
+  // The knots keep their absolute values, so the motion between two kept times is unchanged up to
+  // the rounding of one composition (1e-12 m over metres).
+  EXPECT_LT((a->translation - b->translation).norm(), 1e-12);
+  EXPECT_FALSE(pruned.Motion(29 * kStep, 45 * kStep).has_value());  // before what was kept
+}
+
+TEST(OdometryIntegrator, ARefusedIncrementLeavesWhatItHeld) {
+  const Circle c;
+  OdometryIntegrator live;
+  live.Add(Increment(c, 0, kStep));
+  EXPECT_THROW(live.Add(Increment(c, kStep / 2, 2 * kStep)), InputError);  // overlaps
+  live.Add(Increment(c, kStep, 2 * kStep));
+  EXPECT_EQ(live.end_ns(), 2 * kStep);
+  ASSERT_TRUE(live.Motion(0, 2 * kStep).has_value());
 }
 
 TEST(ConstantVelocityModel, ExtrapolatesAConstantScrewExactly) {

@@ -106,8 +106,8 @@ TEST(Decide, BadOptionsAreRefused) {
 
 TEST(Decide, OfflineLocalizationUsesEveryCandidate) {
   const localization::SortieLocalizerOptions o = UpdateOptions::OfflineLocalizationOptions();
-  EXPECT_EQ(o.localizer.ranker.function, localization::RankingFunction::kF0);
-  EXPECT_DOUBLE_EQ(o.localizer.ranker.selection.selection_ratio, 1.0);
+  EXPECT_EQ(o.selector.ranker.function, localization::RankingFunction::kF0);
+  EXPECT_DOUBLE_EQ(o.selector.ranker.selection.selection_ratio, 1.0);
 }
 
 // ---- the update on simulated sorties

@@ -22,33 +22,42 @@ geometry::Rigid3d ScaleMotion(const geometry::Rigid3d& delta, double s) {
 }
 
 OdometryIntegrator::OdometryIntegrator(const std::vector<msg::WheelOdometry>& increments) {
-  geometry::Rigid3d odom_from_body = geometry::Rigid3d::Identity();
-  for (size_t i = 0; i < increments.size(); ++i) {
-    const msg::WheelOdometry& m = increments[i];
-    const std::string where = "wheel odometry increment " + std::to_string(i) + " (stamp " +
-                              std::to_string(m.header.stamp_ns) + " ns)";
-    if (m.start_stamp_ns > m.header.stamp_ns) throw InputError(where + " starts after it ends");
-    if (!m.previous_from_current.position.allFinite() ||
-        !m.previous_from_current.orientation.coeffs().allFinite() ||
-        m.previous_from_current.orientation.norm() < 0.5) {
-      throw InputError(where + " is not a finite rigid motion");
-    }
-    if (!stamps_ns_.empty() && m.start_stamp_ns < stamps_ns_.back()) {
-      throw InputError(where + " starts before the previous increment ends (" +
-                       std::to_string(stamps_ns_.back()) + " ns): increments must be sorted and disjoint");
-    }
-    if (stamps_ns_.empty() || m.start_stamp_ns > stamps_ns_.back()) {
-      stamps_ns_.push_back(m.start_stamp_ns);  // a gap: the body stood still until this start
-      odom_from_body_.push_back(odom_from_body);
-    }
-    odom_from_body = (odom_from_body * ToRigid(m.previous_from_current)).Normalized();
-    if (m.header.stamp_ns == stamps_ns_.back()) {
-      odom_from_body_.back() = odom_from_body;  // an instantaneous increment
-    } else {
-      stamps_ns_.push_back(m.header.stamp_ns);
-      odom_from_body_.push_back(odom_from_body);
-    }
+  for (const msg::WheelOdometry& m : increments) Add(m);
+}
+
+void OdometryIntegrator::Add(const msg::WheelOdometry& m) {
+  const std::string where = "wheel odometry increment " + std::to_string(added_) + " (stamp " +
+                            std::to_string(m.header.stamp_ns) + " ns)";
+  if (m.start_stamp_ns > m.header.stamp_ns) throw InputError(where + " starts after it ends");
+  if (!m.previous_from_current.position.allFinite() || !m.previous_from_current.orientation.coeffs().allFinite() ||
+      m.previous_from_current.orientation.norm() < 0.5) {
+    throw InputError(where + " is not a finite rigid motion");
   }
+  if (!stamps_ns_.empty() && m.start_stamp_ns < stamps_ns_.back()) {
+    throw InputError(where + " starts before the previous increment ends (" + std::to_string(stamps_ns_.back()) +
+                     " ns): increments must be sorted and disjoint");
+  }
+  ++added_;
+  geometry::Rigid3d odom_from_body = odom_from_body_.empty() ? geometry::Rigid3d::Identity() : odom_from_body_.back();
+  if (stamps_ns_.empty() || m.start_stamp_ns > stamps_ns_.back()) {
+    stamps_ns_.push_back(m.start_stamp_ns);  // a gap: the body stood still until this start
+    odom_from_body_.push_back(odom_from_body);
+  }
+  odom_from_body = (odom_from_body * ToRigid(m.previous_from_current)).Normalized();
+  if (m.header.stamp_ns == stamps_ns_.back()) {
+    odom_from_body_.back() = odom_from_body;  // an instantaneous increment
+  } else {
+    stamps_ns_.push_back(m.header.stamp_ns);
+    odom_from_body_.push_back(odom_from_body);
+  }
+}
+
+void OdometryIntegrator::DropBefore(int64_t stamp_ns) {
+  const auto it = std::upper_bound(stamps_ns_.begin(), stamps_ns_.end(), stamp_ns);
+  if (it - stamps_ns_.begin() <= 1) return;
+  const auto keep_from = (it - stamps_ns_.begin()) - 1;  // the last knot at or before stamp_ns
+  stamps_ns_.erase(stamps_ns_.begin(), stamps_ns_.begin() + keep_from);
+  odom_from_body_.erase(odom_from_body_.begin(), odom_from_body_.begin() + keep_from);
 }
 
 geometry::Rigid3d OdometryIntegrator::PoseAt(int64_t stamp_ns) const {

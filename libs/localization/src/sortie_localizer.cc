@@ -4,11 +4,11 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <memory>
 
 #include "perennial/common/error.h"
 #include "perennial/common/progress.h"
 #include "perennial/io/rig_conversion.h"
-#include "perennial/localization/prior.h"
 
 namespace perennial::localization {
 
@@ -24,12 +24,12 @@ InitialPose ParseInitialPose(std::string_view name) {
 
 bool SortieLocalizerOptions::Check(std::string* why) const {
   std::string inner;
-  if (!localizer.Check(&inner)) {
-    *why = "localizer: " + inner;
+  if (!selector.Check(&inner)) {
+    *why = "selector: " + inner;
     return false;
   }
-  if (relocalize_after_lost == 0) {
-    *why = "relocalize_after_lost must be at least 1";
+  if (!tracker.Check(&inner)) {
+    *why = "tracker: " + inner;
     return false;
   }
   return true;
@@ -68,53 +68,47 @@ SortieLocalization LocalizeSortie(const map::Map& map, const io::Sortie& sortie,
   if (!sortie.has_features) throw InputError(where + "the frames have no features (extract them first)");
   CheckSortieRig(map, sortie);
 
-  Localizer localizer(map, sortie.rig, options.localizer);
-  const OdometryIntegrator odometry(sortie.odometry);
-  ConstantVelocityModel constant_velocity;
+  // The selector holds the map for this call only.
+  LandmarkSelector selector(std::shared_ptr<const map::Map>(&map, [](const map::Map*) {}), options.selector);
+  PoseTracker tracker(sortie.rig, options.tracker);
+  for (const io::SortieFrame& frame : sortie.frames) {
+    for (const msg::CameraFeatures& features : frame.features.cameras) {
+      if (features.count() > 0 && features.descriptor_bytes != selector.descriptor_bytes()) {
+        throw InputError("feature frame " + std::to_string(frame.index) + " has " +
+                         std::to_string(features.descriptor_bytes) + "-byte descriptors, the map " +
+                         std::to_string(selector.descriptor_bytes()) + " (features of another kind)");
+      }
+    }
+  }
+  const std::string vehicle = sortie.rig_message.vehicle_id.empty() ? "vehicle" : sortie.rig_message.vehicle_id;
+  const auto select = [&](const SelectionRequest& request) { return selector.Select(vehicle, request); };
 
   SortieLocalization out;
-  std::map<uint32_t, uint32_t> observed;
+  std::map<map::LandmarkId, uint32_t> observed;
   double prior_sq = 0.0, gt_sq = 0.0, r_obs_sum = 0.0, r_sel_sum = 0.0, seconds = 0.0;
   size_t prior_n = 0, gt_n = 0, r_obs_n = 0, r_sel_n = 0;
-  std::optional<geometry::Rigid3d> last;  // pose of the previous iteration (refined or dead-reckoned)
-  int64_t last_ns = 0;
-  uint32_t lost_in_a_row = 0;
+  size_t next_odometry = 0;
   Progress progress("localize " + sortie.path.filename().string(), sortie.frames.size(), options.show_progress);
   for (size_t k = 0; k < sortie.frames.size(); ++k) {
     const io::SortieFrame& frame = sortie.frames[k];
     SortieIteration it;
     it.frame_index = frame.index;
     it.ground_truth = sortie.GroundTruthAt(frame.stamp_ns);
-    if (k == 0 && options.initial == InitialPose::kGroundTruth && it.ground_truth) last = it.ground_truth;
-
-    if (!last) {
-      it.result = localizer.Relocalize(frame.features, std::nullopt);
-    } else {
-      geometry::Rigid3d prior = *last;
-      if (k > 0) {
-        if (const auto motion = odometry.Motion(last_ns, frame.stamp_ns)) {
-          prior = *last * *motion;
-        } else if (const auto predicted = constant_velocity.Predict(frame.stamp_ns)) {
-          prior = *predicted;  // a recording without odometry
-        }
-      }
-      if (lost_in_a_row >= options.relocalize_after_lost) {
-        it.result = localizer.Relocalize(frame.features, prior);
-      } else {
-        it.result = localizer.Step(frame.features, prior);
-        if (!it.result.localized && options.relocalize_on_failure) {
-          IterationResult again = localizer.Relocalize(frame.features, prior);
-          again.seconds += it.result.seconds;
-          if (again.localized) it.result = std::move(again);
-        }
-      }
+    if (k == 0 && options.initial == InitialPose::kGroundTruth && it.ground_truth) {
+      tracker.SetInitialPose(*it.ground_truth);
     }
+    // The odometry up to the frame's time, the increment that spans it included (the tracker
+    // interpolates within it), as the pose solver service waits for it.
+    while (next_odometry < sortie.odometry.size() &&
+           sortie.odometry[next_odometry].start_stamp_ns <= frame.stamp_ns) {
+      tracker.AddOdometry(sortie.odometry[next_odometry++]);
+    }
+    it.result = tracker.Run(frame.features, select);
     const IterationResult& r = it.result;
     if (r.relocalization) ++out.relocalizations;
     seconds += r.seconds;
     if (r.localized) {
       ++out.localized;
-      lost_in_a_row = 0;
       if (!r.relocalization) {
         prior_sq += (r.prior_map_from_body.translation - r.map_from_body.translation).squaredNorm();
         ++prior_n;
@@ -124,15 +118,8 @@ SortieLocalization LocalizeSortie(const map::Map& map, const io::Sortie& sortie,
         ++gt_n;
       }
       out.estimate.poses.push_back({frame.stamp_ns, r.map_from_body});
-      constant_velocity.Update(frame.stamp_ns, r.map_from_body);
-      for (uint32_t l : r.observed) ++observed[l];
-      last = r.map_from_body;
-    } else {
-      ++lost_in_a_row;
-      // Dead-reckon: keep the prior (identity after a failed global relocalization means "still unknown").
-      if (last || !r.relocalization) last = r.map_from_body;
+      for (const map::LandmarkId l : r.observed) ++observed[l];
     }
-    last_ns = frame.stamp_ns;
     if (r.r_obs) { r_obs_sum += *r.r_obs; ++r_obs_n; }
     if (r.r_sel) { r_sel_sum += *r.r_sel; ++r_sel_n; }
     out.iterations.push_back(std::move(it));

@@ -166,7 +166,7 @@ Prepared PrepareUpdate(const map::Map& map, io::Sortie& sortie, const std::files
     input.session.start_ns = sortie.frames.front().stamp_ns;
     input.session.end_ns = sortie.frames.back().stamp_ns;
     for (const auto& [landmark, count] : run.observed_counts) {
-      input.marks.push_back({map.landmarks()[landmark].id, count});
+      input.marks.push_back({landmark, count});
     }
     result.landmarks_reobserved = input.marks.size();
     AddRigCondition(sortie, &input.session);
@@ -217,7 +217,7 @@ Prepared PrepareUpdate(const map::Map& map, io::Sortie& sortie, const std::files
         observation.keypoint = o.keypoint;
         observation.x = camera->x[o.keypoint];
         observation.y = camera->y[o.keypoint];
-        observation.landmark = map::LandmarkRef::Existing(map.landmarks()[o.landmark].id);
+        observation.landmark = map::LandmarkRef::Existing(o.landmark);
         existing.push_back(observation);
       }
     }
@@ -304,8 +304,8 @@ void Commit(map::MapStore& store, Prepared& prepared, bool show_progress) {
 
 localization::SortieLocalizerOptions UpdateOptions::OfflineLocalizationOptions() {
   localization::SortieLocalizerOptions o;
-  o.localizer.ranker.function = localization::RankingFunction::kF0;
-  o.localizer.ranker.selection.selection_ratio = 1.0;
+  o.selector.ranker.function = localization::RankingFunction::kF0;
+  o.selector.ranker.selection.selection_ratio = 1.0;
   return o;
 }
 

@@ -18,11 +18,22 @@ namespace perennial::localization {
 // odometry at vehicle speeds, off by the chord-versus-arc difference of one 20 ms increment
 // (sub-millimetre) in between. A gap between increments counts as standing still: odometry that
 // stops reporting is a stopped vehicle or a lost message, and neither is better guessed.
+//
+// Increments are added as they arrive (Add), or all at once from a recording; the result is the
+// same. A long-running tracker drops what it no longer needs with DropBefore.
 class OdometryIntegrator {
  public:
-  // Throws InputError when an increment is not finite, has start > end, or starts before the
-  // previous one ends (the increments must be sorted and must not overlap).
+  OdometryIntegrator() = default;
+  // Add for each increment in order.
   explicit OdometryIntegrator(const std::vector<msg::WheelOdometry>& increments);
+
+  // Appends the next increment. Throws InputError, and keeps what it holds, when the increment is
+  // not finite, has start > end, or starts before the previous one ends (increments must arrive
+  // sorted and must not overlap).
+  void Add(const msg::WheelOdometry& increment);
+  // Forgets the knots before `stamp_ns`, keeping one at or before it so that Motion from
+  // `stamp_ns` on stays exact.
+  void DropBefore(int64_t stamp_ns);
 
   bool empty() const { return stamps_ns_.empty(); }
   int64_t start_ns() const { return stamps_ns_.front(); }
@@ -40,6 +51,7 @@ class OdometryIntegrator {
   // start knot (if not equal to the previous end) and its end knot.
   std::vector<int64_t> stamps_ns_;
   std::vector<geometry::Rigid3d> odom_from_body_;
+  size_t added_ = 0;  // increments added, for error messages
 };
 
 // Extrapolates the last two poses at constant linear and angular velocity (screw-free: rotation

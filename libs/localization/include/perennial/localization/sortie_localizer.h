@@ -1,17 +1,14 @@
 #pragma once
 // A whole sortie localized against a map, iteration by iteration as the vehicle would (the offline
-// localization of the map update and `perennial localize`): the prior of iteration k is the pose
-// of k-1 moved by the wheel odometry between the two frames (a constant-velocity model when the
-// recording has none), and the loop recovers when it loses track.
+// localization of the map update and `perennial localize`): the LandmarkSelector and the
+// PoseTracker of the mesh's services, stepped in one process with the same requests and answers
+// they exchange over DDS (pose_tracker.h has the loop's policy: priors, relocalization, lost
+// state). The sortie's wheel odometry reaches the tracker before each frame, as it would arrive
+// on the vehicle.
 //
-// Start: the first frame is solved with the ground-truth pose as its prior when the sortie has
-// ground truth and InitialPose::kGroundTruth is asked for (the GNSS fix a vehicle leaves its depot
-// with), else by relocalization against the whole map (Localizer::Relocalize).
-// Lost: a tracking iteration that fails is retried as a relocalization around its prior
-// (relocalize_on_failure); one that still fails keeps the dead-reckoned prior, so the next one searches where the
-// vehicle should be; after `relocalize_after_lost` failures in a row the next iteration is a
-// relocalization around the dead-reckoned pose (unguided matching, wider radius), and every
-// following one too until it succeeds.
+// Start: the first frame is tracked from its ground-truth pose when the sortie has ground truth
+// and InitialPose::kGroundTruth is asked for (the GNSS fix a vehicle leaves its depot with), else
+// relocalized against the whole map.
 //
 // Metrics (METHOD.md): rms_prior over the localized tracking iterations (a relocalization has no
 // odometry prior to compare with), rms_gt over every localized iteration with ground truth,
@@ -23,7 +20,8 @@
 
 #include "perennial/io/sortie.h"
 #include "perennial/io/trajectory.h"
-#include "perennial/localization/localizer.h"
+#include "perennial/localization/landmark_selector.h"
+#include "perennial/localization/pose_tracker.h"
 #include "perennial/map/map.h"
 
 namespace perennial::localization {
@@ -38,16 +36,9 @@ std::string_view InitialPoseName(InitialPose initial);
 InitialPose ParseInitialPose(std::string_view name);
 
 struct SortieLocalizerOptions {
-  LocalizerOptions localizer;
+  LandmarkSelectorOptions selector;
+  PoseTrackerOptions tracker;
   InitialPose initial = InitialPose::kGroundTruth;
-  // Consecutive lost iterations before relocalizing. Dead-reckoning over 3 frames (0.24 s at
-  // 12.5 Hz) drifts by millimetres, well inside the guided-matching radius, so short losses (a
-  // blurred frame, a truck in front) are bridged by tracking; longer ones mean the prior is
-  // probably wrong.
-  uint32_t relocalize_after_lost = 3;
-  // A tracking iteration that fails is retried at once as a relocalization around its prior (the
-  // prior was wrong, or the selection missed what the frame sees); its cost is paid only then.
-  bool relocalize_on_failure = true;
   bool show_progress = true;
 
   bool Check(std::string* why) const;
@@ -69,9 +60,9 @@ struct SortieLocalization {
   std::optional<double> r_sel;
   double ms_per_iteration = 0.0;
   io::Trajectory estimate;  // the localized poses (map frame)
-  // Landmark index -> in how many iterations it was an inlier, sorted by index: the marks of an
+  // Landmark -> in how many iterations it was an inlier, sorted by id: the marks of an
   // observation session, the re-observations of a rich one.
-  std::vector<std::pair<uint32_t, uint32_t>> observed_counts;
+  std::vector<std::pair<map::LandmarkId, uint32_t>> observed_counts;
 
   double localized_fraction() const {
     return iterations.empty() ? 0.0 : static_cast<double>(localized) / static_cast<double>(iterations.size());
@@ -84,8 +75,8 @@ void CheckSortieRig(const map::Map& map, const io::Sortie& sortie);
 
 // Localizes every frame of `sortie` (its features must be present: features::ExtractSortieFeatures).
 // Throws InputError for options that do not Check, a sortie without frames or features, a frame
-// that does not fit the rig or the map's descriptors (Localizer::CheckFrame), a rig that does not
-// fit the map (CheckSortieRig), and an empty map.
+// that does not fit the rig or has descriptors of another size than the map's, a rig that does
+// not fit the map (CheckSortieRig), and an empty map.
 SortieLocalization LocalizeSortie(const map::Map& map, const io::Sortie& sortie,
                                   const SortieLocalizerOptions& options = {});
 
