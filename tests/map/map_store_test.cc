@@ -450,6 +450,44 @@ TEST_F(MapStoreTest, BadInputWritesNothing) {
   EXPECT_EQ(r2.vertices[0].value(), r1.vertices[1].value() + 1);
 }
 
+// With WriteOptions::expected_version, every mutation writes only at that version; otherwise it
+// throws StaleVersionError and the file stays as it was.
+TEST_F(MapStoreTest, ExpectedVersionRefusesStaleWrites) {
+  MapStore store = Create();
+  const RichSessionIds r1 = store.AddRichSession(MakeSession("r1", 2, 3));
+  const std::string before = ReadBytes(path_.string() + "-wal");
+  WriteOptions stale;
+  stale.expected_version = 0;
+  const auto expect_stale = [&](auto&& mutate) {
+    try {
+      mutate();
+      ADD_FAILURE() << "a stale write was accepted";
+    } catch (const StaleVersionError& e) {
+      EXPECT_EQ(e.expected(), 0);
+      EXPECT_EQ(e.actual(), 1);
+      EXPECT_STREQ(e.what(), "the map is at version 1, not at the expected version 0");
+    }
+  };
+  expect_stale([&] { store.AddRichSession(MakeSession("r2", 1, 1), stale); });
+  expect_stale([&] {
+    store.AddObservationSession({{"o", 0, 1, {}, ""}, {{r1.landmarks[0], 1}}}, stale);
+  });
+  expect_stale([&] { store.RemoveLandmarks({r1.landmarks[0]}, "", stale); });
+  expect_stale([&] { store.RemoveLandmarks({}, "", stale); });
+  EXPECT_EQ(store.version(), 1);
+  EXPECT_EQ(ReadBytes(path_.string() + "-wal"), before);
+  WriteOptions current;
+  current.expected_version = 1;
+  EXPECT_EQ(store.RemoveLandmarks({r1.landmarks[2]}, "", current), 2);
+  // A landmark the map lacks is reported with its id.
+  try {
+    store.AddObservationSession({{"o", 0, 1, {}, ""}, {{r1.landmarks[2], 1}}});
+    ADD_FAILURE() << "a mark of a removed landmark was accepted";
+  } catch (const MissingLandmarkError& e) {
+    EXPECT_EQ(e.landmark(), r1.landmarks[2]);
+  }
+}
+
 TEST_F(MapStoreTest, ReadOnlyStoreRefusesWrites) {
   { MapStore store = Create(); }
   MapStore store = MapStore::Open(path_, OpenMode::kReadOnly);

@@ -24,7 +24,7 @@ template <typename... Args>
 }
 
 template <typename Records>
-void CheckUniqueIds(const Records& records, const char* kind) {
+void CheckUniqueIds(const Records& records, const char* kind, const char* kinds) {
   std::vector<int64_t> ids;
   ids.reserve(records.size());
   for (const auto& r : records) {
@@ -33,7 +33,7 @@ void CheckUniqueIds(const Records& records, const char* kind) {
   }
   std::sort(ids.begin(), ids.end());
   const auto dup = std::adjacent_find(ids.begin(), ids.end());
-  if (dup != ids.end()) Fail("two ", kind, "s have id ", *dup);
+  if (dup != ids.end()) Fail("two ", kinds, " have id ", *dup);
 }
 
 bool PoseIsValid(const Pose& p) {
@@ -45,9 +45,9 @@ bool PoseIsValid(const Pose& p) {
 
 void CheckInvariants(const Map& map) {
   constexpr uint32_t kNo = Map::kNoIndex;
-  CheckUniqueIds(map.sessions(), "session");
-  CheckUniqueIds(map.vertices(), "vertex");
-  CheckUniqueIds(map.landmarks(), "landmark");
+  CheckUniqueIds(map.sessions(), "session", "sessions");
+  CheckUniqueIds(map.vertices(), "vertex", "vertices");
+  CheckUniqueIds(map.landmarks(), "landmark", "landmarks");
 
   for (const Session& s : map.sessions()) {
     if (s.start_ns > s.end_ns) {

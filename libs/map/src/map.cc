@@ -165,6 +165,12 @@ Map::Map(MapData data, MapVersion version, const MapOptions& options)
   grid_ = VertexGrid(positions, options_.grid_cell_m);
 }
 
+MapData Map::ReleaseData() && {
+  MapData out = std::move(data_);
+  *this = Map();
+  return out;
+}
+
 uint32_t Map::SessionIndex(SessionId id) const { return session_index_.Find(id.value()); }
 uint32_t Map::VertexIndex(VertexId id) const { return vertex_index_.Find(id.value()); }
 uint32_t Map::LandmarkIndex(LandmarkId id) const { return landmark_index_.Find(id.value()); }

@@ -265,6 +265,12 @@ MapStore::~MapStore() = default;
 const std::filesystem::path& MapStore::path() const { return impl_->path; }
 bool MapStore::read_only() const { return impl_->read_only; }
 
+StaleVersionError::StaleVersionError(MapVersion expected, MapVersion actual)
+    : Error("the map is at version " + std::to_string(actual) + ", not at the expected version " +
+            std::to_string(expected)),
+      expected_(expected),
+      actual_(actual) {}
+
 bool StoreOptions::Check(std::string* why) const {
   if (cache_bytes < 4096) {
     if (why) *why = "cache_bytes must be >= 4096, got " + std::to_string(cache_bytes);
@@ -377,7 +383,18 @@ void CommitVersion(Db* db, MapVersion version, const std::string& description) {
   v.Run();
 }
 
-// Throws InputError naming the first id of `ids` (sorted, unique) that is not a stored landmark.
+// The stored version, read inside the mutation's transaction; throws StaleVersionError when the
+// options expect another one.
+MapVersion StoredVersion(Db* db, const WriteOptions& options) {
+  const MapVersion version = ReadMetaInt(db, "map_version");
+  if (options.expected_version && *options.expected_version != version) {
+    throw StaleVersionError(*options.expected_version, version);
+  }
+  return version;
+}
+
+// Throws MissingLandmarkError naming the first id of `ids` (sorted, unique) that is not a stored
+// landmark.
 void RequireLandmarksExist(Db* db, const std::vector<LandmarkId>& ids, const char* what) {
   Statement s(db, "SELECT 1 FROM landmarks WHERE id = ?");
   for (const LandmarkId id : ids) {
@@ -385,17 +402,24 @@ void RequireLandmarksExist(Db* db, const std::vector<LandmarkId>& ids, const cha
     const bool found = s.Step();
     s.Reset();
     if (!found) {
-      throw InputError(std::string(what) + " references landmark " + std::to_string(id.value()) +
-                       ", which is not in map " + db->path().string());
+      throw MissingLandmarkError(std::string(what) + " references landmark " +
+                                     std::to_string(id.value()) + ", which is not in map " +
+                                     db->path().string(),
+                                 id);
     }
   }
 }
 
-}  // namespace
+// What AddRichSession derives from its input while checking it.
+struct CheckedRichSession {
+  std::vector<Pose> poses;             // rotations normalized
+  std::vector<uint32_t> new_observed;  // observations per new landmark
+  std::vector<uint32_t> order;         // observation indices in (vertex, camera, keypoint) order
+  std::vector<LandmarkId> existing;    // re-observed landmarks, sorted, unique
+  std::vector<std::pair<LandmarkId, uint32_t>> reobserved;  // id, added observations
+};
 
-RichSessionIds MapStore::AddRichSession(const RichSessionInput& input,
-                                        const WriteOptions& options) {
-  RequireWritable(*this);
+CheckedRichSession CheckRich(const RichSessionInput& input) {
   ValidateSessionInfo(input.session, "rich session");
   const std::string label = "rich session '" + input.session.name + "'";
   if (input.vertices.empty()) throw InputError(label + " has no vertices");
@@ -474,12 +498,26 @@ RichSessionIds MapStore::AddRichSession(const RichSessionInput& input,
     ++reobserved.back().second;
   }
   existing.erase(std::unique(existing.begin(), existing.end()), existing.end());
+  return {std::move(poses), std::move(new_observed), std::move(order), std::move(existing),
+          std::move(reobserved)};
+}
+
+}  // namespace
+
+void CheckRichSessionInput(const RichSessionInput& input) { CheckRich(input); }
+
+RichSessionIds MapStore::AddRichSession(const RichSessionInput& input,
+                                        const WriteOptions& options) {
+  RequireWritable(*this);
+  const std::string label = "rich session '" + input.session.name + "'";
+  const auto [poses, new_observed, order, existing, reobserved] = CheckRich(input);
 
   Db* db = impl_->db.get();
   Reporter report(options);
   Transaction tx(db);
+  // The version first: a stale input's missing landmarks are a symptom of its staleness.
+  const MapVersion version = StoredVersion(db, options) + 1;
   RequireLandmarksExist(db, existing, label.c_str());
-  const MapVersion version = ReadMetaInt(db, "map_version") + 1;
   RichSessionIds ids;
   ids.version = version;
   ids.session = InsertSession(db, input.session, SessionKind::kRich, version);
@@ -576,9 +614,10 @@ RichSessionIds MapStore::AddRichSession(const RichSessionInput& input,
   return ids;
 }
 
-ObservationSessionIds MapStore::AddObservationSession(const ObservationSessionInput& input,
-                                                      const WriteOptions& options) {
-  RequireWritable(*this);
+namespace {
+
+// The marked landmarks, sorted.
+std::vector<LandmarkId> CheckObservation(const ObservationSessionInput& input) {
   ValidateSessionInfo(input.session, "observation session");
   const std::string label = "observation session '" + input.session.name + "'";
   std::vector<LandmarkId> ids;
@@ -598,12 +637,24 @@ ObservationSessionIds MapStore::AddObservationSession(const ObservationSessionIn
   if (dup != ids.end()) {
     throw InputError(label + " marks landmark " + std::to_string(dup->value()) + " twice");
   }
+  return ids;
+}
+
+}  // namespace
+
+void CheckObservationSessionInput(const ObservationSessionInput& input) { CheckObservation(input); }
+
+ObservationSessionIds MapStore::AddObservationSession(const ObservationSessionInput& input,
+                                                      const WriteOptions& options) {
+  RequireWritable(*this);
+  const std::vector<LandmarkId> ids = CheckObservation(input);
+  const std::string label = "observation session '" + input.session.name + "'";
 
   Db* db = impl_->db.get();
   Reporter report(options);
   Transaction tx(db);
+  const MapVersion version = StoredVersion(db, options) + 1;
   RequireLandmarksExist(db, ids, label.c_str());
-  const MapVersion version = ReadMetaInt(db, "map_version") + 1;
   ObservationSessionIds out;
   out.version = version;
   out.session = InsertSession(db, input.session, SessionKind::kObservation, version);
@@ -629,7 +680,7 @@ MapVersion MapStore::RemoveLandmarks(const std::set<LandmarkId>& landmarks,
                                      const std::string& description, const WriteOptions& options) {
   RequireWritable(*this);
   Db* db = impl_->db.get();
-  if (landmarks.empty()) return version();
+  if (landmarks.empty()) return StoredVersion(db, options);
   for (const LandmarkId id : landmarks) {
     if (!id.valid()) {
       throw InputError("RemoveLandmarks: invalid landmark id " + std::to_string(id.value()));
@@ -637,9 +688,9 @@ MapVersion MapStore::RemoveLandmarks(const std::set<LandmarkId>& landmarks,
   }
   Reporter report(options);
   Transaction tx(db);
+  const MapVersion version = StoredVersion(db, options) + 1;
   RequireLandmarksExist(db, std::vector<LandmarkId>(landmarks.begin(), landmarks.end()),
                         "RemoveLandmarks");
-  const MapVersion version = ReadMetaInt(db, "map_version") + 1;
   db->Exec("CREATE TEMP TABLE IF NOT EXISTS removed_landmarks (id INTEGER PRIMARY KEY)");
   db->Exec("DELETE FROM temp.removed_landmarks");
   report.Phase("remove", landmarks.size());
@@ -790,7 +841,8 @@ Map MapStore::Load(const LoadOptions& options) const {
       }
     }
     {
-      Statement s(db, "SELECT landmark, session, count FROM marks");
+      // In key order, like every other table (ApplyDelta's result order).
+      Statement s(db, "SELECT landmark, session, count FROM marks ORDER BY landmark, session");
       while (s.Step()) {
         data.marks.push_back(
             {LandmarkId(s.Int(0)), SessionId(s.Int(1)), static_cast<uint32_t>(s.Int(2))});

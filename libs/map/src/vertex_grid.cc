@@ -45,7 +45,11 @@ VertexGrid::VertexGrid(const std::vector<Eigen::Vector3d>& points, double cell_s
 }
 
 int64_t VertexGrid::CellCoordinate(double v) const {
-  return static_cast<int64_t>(std::floor(v / cell_size_));
+  // Clamped before the conversion, which is undefined beyond int64's range: maps decoded from a
+  // payload may hold any finite coordinate. 2^52 cells is beyond any real map and keeps
+  // differences of cell coordinates far from overflow.
+  constexpr double kMaxCell = 0x1.0p52;
+  return static_cast<int64_t>(std::clamp(std::floor(v / cell_size_), -kMaxCell, kMaxCell));
 }
 
 VertexGrid::CellKey VertexGrid::KeyOf(int64_t ix, int64_t iy, int64_t iz) const {

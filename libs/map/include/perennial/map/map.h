@@ -36,6 +36,10 @@ class Map {
   // `options` is invalid or the map exceeds 2^32-2 records of one kind.
   explicit Map(MapData data, MapVersion version = 0, const MapOptions& options = {});
 
+  // Moves the records out and leaves an empty map of version 0: for code that indexes records
+  // only to check them (e.g. a decoder running CheckInvariants) and hands them on.
+  MapData ReleaseData() &&;
+
   MapVersion version() const { return version_; }
   const MapOptions& options() const { return options_; }
   const MapData& data() const { return data_; }

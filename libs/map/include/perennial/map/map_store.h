@@ -15,10 +15,12 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
 
+#include "perennial/common/error.h"
 #include "perennial/map/map.h"
 #include "perennial/map/types.h"
 
@@ -124,6 +126,34 @@ struct WriteOptions {
   // The crash-safety test uses it to learn that a transaction is in flight.
   std::function<void(const WriteProgress&)> progress;
   uint64_t progress_every = 10000;
+  // When set, the mutation writes only if the stored version is this one, checked inside its
+  // transaction (so no other commit can come between), and otherwise throws StaleVersionError
+  // without writing: a change computed on an older version is not applied blindly.
+  std::optional<MapVersion> expected_version;
+};
+
+// A mutation with WriteOptions::expected_version found the map at another version.
+class StaleVersionError : public Error {
+ public:
+  StaleVersionError(MapVersion expected, MapVersion actual);
+  MapVersion expected() const { return expected_; }
+  MapVersion actual() const { return actual_; }
+
+ private:
+  MapVersion expected_;
+  MapVersion actual_;
+};
+
+// An input references a landmark id the stored map does not hold (never did, or it was removed
+// since the input was computed). The store throws it before writing anything.
+class MissingLandmarkError : public InputError {
+ public:
+  MissingLandmarkError(const std::string& what, LandmarkId landmark)
+      : InputError(what), landmark_(landmark) {}
+  LandmarkId landmark() const { return landmark_; }
+
+ private:
+  LandmarkId landmark_;
 };
 
 struct LoadOptions {
@@ -140,6 +170,12 @@ struct StoreOptions {
 
   bool Check(std::string* why) const;
 };
+
+// The checks AddRichSession / AddObservationSession make before they write, on the input alone
+// (everything but the existence of referenced landmarks, which needs the stored map): they throw
+// the same InputError. For decoders of session payloads, which refuse what the store would.
+void CheckRichSessionInput(const RichSessionInput& input);
+void CheckObservationSessionInput(const ObservationSessionInput& input);
 
 struct VersionRecord {
   MapVersion version = 0;
@@ -171,16 +207,19 @@ class MapStore {
   // whole input first and throws InputError naming the problem without writing anything: empty
   // name, end before start, non-finite or zero-norm poses or positions, bad descriptors, an
   // observation of an unknown vertex index, new-landmark index or existing landmark id, a keypoint
-  // used twice, a new landmark nobody observes.
+  // used twice, a new landmark nobody observes (MissingLandmarkError for an existing landmark id
+  // the map does not hold).
   RichSessionIds AddRichSession(const RichSessionInput& input, const WriteOptions& options = {});
 
   // Adds an observation session: its marks add it to the Z_l of the marked landmarks. Throws
-  // InputError without writing for unknown landmarks, duplicate landmarks or zero counts.
+  // InputError without writing for unknown landmarks (MissingLandmarkError), duplicate landmarks
+  // or zero counts.
   ObservationSessionIds AddObservationSession(const ObservationSessionInput& input,
                                               const WriteOptions& options = {});
 
   // Deletes the landmarks with their observations and marks (vertices and sessions stay), as one
-  // new version described by `description`. Throws InputError without writing if an id is unknown.
+  // new version described by `description`. Throws InputError (MissingLandmarkError) without
+  // writing if an id is unknown. Removing nothing commits nothing and returns the version.
   MapVersion RemoveLandmarks(const std::set<LandmarkId>& landmarks, const std::string& description,
                              const WriteOptions& options = {});
 

@@ -52,6 +52,8 @@ struct Session {
   // Free-form note (JSON text by convention) recording why the session was added as rich or
   // observation: the decision inputs of the map update.
   std::string decision;
+
+  bool operator==(const Session&) const = default;
 };
 
 struct Vertex {
@@ -88,6 +90,8 @@ struct Observation {
   uint32_t keypoint = 0;
   float x = 0.0f;  // pixel coordinates of the keypoint
   float y = 0.0f;
+
+  bool operator==(const Observation&) const = default;
 };
 
 // An observation session saw `landmark` `count` times (count >= 1).
@@ -95,7 +99,14 @@ struct ObservationMark {
   LandmarkId landmark;
   SessionId session;
   uint32_t count = 0;
+
+  bool operator==(const ObservationMark&) const = default;
 };
+
+// Field-by-field equality of records, with the floating-point ==: a NaN differs from itself, and
+// a rotation from its negated quaternion (the same rotation, other stored numbers).
+bool operator==(const Vertex& a, const Vertex& b);
+bool operator==(const Landmark& a, const Landmark& b);
 
 // The raw content of a map, as stored. The Map class indexes it.
 struct MapData {
@@ -104,6 +115,9 @@ struct MapData {
   std::vector<Landmark> landmarks;
   std::vector<Observation> observations;
   std::vector<ObservationMark> marks;
+
+  // The same records in the same order.
+  bool operator==(const MapData&) const = default;
 };
 
 }  // namespace perennial::map
