@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "perennial/common/error.h"
+#include "perennial/common/yaml_fields.h"
 
 namespace perennial::sim {
 
@@ -22,143 +23,36 @@ const EmbeddedScenario* EmbeddedScenarios(std::size_t* count);
 
 namespace {
 
-std::string Describe(const YAML::Node& node) {
-  if (node.IsScalar()) return "'" + node.Scalar() + "'";
-  if (node.IsSequence()) return "a list";
-  if (node.IsMap()) return "a mapping";
-  return "nothing";
+using Fields = YamlFields;
+
+void GetRange(Fields& f, std::string_view key, double lo, double hi, Range* out) {
+  const YAML::Node* n = f.Find(key);
+  if (n == nullptr) return;
+  const std::string field = f.Path(key);
+  if (!n->IsSequence() || n->size() != 2) f.Fail(field, "must be a list [min, max], not " + DescribeYaml(*n));
+  out->min = f.Number((*n)[0], field + "[0]", lo, hi);
+  out->max = f.Number((*n)[1], field + "[1]", lo, hi);
+  if (out->min > out->max) f.Fail(field, "= [" + (*n)[0].Scalar() + ", " + (*n)[1].Scalar() + "] has min > max");
 }
 
-// Reads one YAML mapping strictly: every key must be consumed by a Get* call before Finish(),
-// which reports the first key nobody asked for.
-class Fields {
- public:
-  Fields(const YAML::Node& node, std::string path, std::string_view source)
-      : node_(node), path_(std::move(path)), source_(source) {
-    if (!node.IsMap()) Fail(path_.empty() ? "the document" : path_, "must be a mapping, not " + Describe(node));
+void GetSide(Fields& f, std::string_view key, Side* out) {
+  std::string s;
+  if (f.Find(key) == nullptr) return;
+  f.GetString(key, &s);
+  if (s == "left") {
+    *out = Side::kLeft;
+  } else if (s == "right") {
+    *out = Side::kRight;
+  } else if (s == "both") {
+    *out = Side::kBoth;
+  } else {
+    f.Fail(f.Path(key), "= '" + s + "' is not one of left, right, both");
   }
+}
 
-  [[noreturn]] void Fail(const std::string& field, const std::string& why) const {
-    throw InputError("scenario " + std::string(source_) + ": " + field + " " + why);
-  }
-
-  std::string Path(std::string_view key) const {
-    return path_.empty() ? std::string(key) : path_ + "." + std::string(key);
-  }
-
-  const YAML::Node* Find(std::string_view key) {
-    known_.insert(std::string(key));
-    for (auto it = node_.begin(); it != node_.end(); ++it) {
-      if (it->first.Scalar() == key) {
-        found_.push_back(it->second);
-        return &found_.back();
-      }
-    }
-    return nullptr;
-  }
-
-  double Number(const YAML::Node& n, const std::string& field, double lo, double hi) const {
-    if (!n.IsScalar()) Fail(field, "must be a number, not " + Describe(n));
-    double value = 0.0;
-    try {
-      std::size_t used = 0;
-      value = std::stod(n.Scalar(), &used);
-      if (used != n.Scalar().size()) throw std::invalid_argument("trailing");
-    } catch (const std::exception&) {
-      Fail(field, "must be a number, not '" + n.Scalar() + "'");
-    }
-    if (!std::isfinite(value) || value < lo || value > hi) {
-      std::ostringstream s;
-      s << "= " << n.Scalar() << " is out of range [" << lo << ", " << hi << "]";
-      Fail(field, s.str());
-    }
-    return value;
-  }
-
-  void GetNumber(std::string_view key, double lo, double hi, double* out) {
-    if (const YAML::Node* n = Find(key)) *out = Number(*n, Path(key), lo, hi);
-  }
-  void GetInt(std::string_view key, int lo, int hi, int* out) {
-    if (const YAML::Node* n = Find(key)) {
-      const double v = Number(*n, Path(key), lo, hi);
-      if (v != std::floor(v)) Fail(Path(key), "= " + n->Scalar() + " must be a whole number");
-      *out = static_cast<int>(v);
-    }
-  }
-  void GetRange(std::string_view key, double lo, double hi, Range* out) {
-    const YAML::Node* n = Find(key);
-    if (n == nullptr) return;
-    const std::string field = Path(key);
-    if (!n->IsSequence() || n->size() != 2) {
-      Fail(field, "must be a list [min, max], not " + Describe(*n));
-    }
-    out->min = Number((*n)[0], field + "[0]", lo, hi);
-    out->max = Number((*n)[1], field + "[1]", lo, hi);
-    if (out->min > out->max) {
-      Fail(field, "= [" + (*n)[0].Scalar() + ", " + (*n)[1].Scalar() + "] has min > max");
-    }
-  }
-  void GetString(std::string_view key, std::string* out) {
-    if (const YAML::Node* n = Find(key)) {
-      if (!n->IsScalar()) Fail(Path(key), "must be text, not " + Describe(*n));
-      *out = n->Scalar();
-    }
-  }
-  void GetBool(std::string_view key, bool* out) {
-    if (const YAML::Node* n = Find(key)) {
-      const std::string s = n->IsScalar() ? n->Scalar() : "";
-      if (s == "true") {
-        *out = true;
-      } else if (s == "false") {
-        *out = false;
-      } else {
-        Fail(Path(key), "must be true or false, not " + Describe(*n));
-      }
-    }
-  }
-  void GetSide(std::string_view key, Side* out) {
-    std::string s;
-    if (Find(key) == nullptr) return;
-    GetString(key, &s);
-    if (s == "left") {
-      *out = Side::kLeft;
-    } else if (s == "right") {
-      *out = Side::kRight;
-    } else if (s == "both") {
-      *out = Side::kBoth;
-    } else {
-      Fail(Path(key), "= '" + s + "' is not one of left, right, both");
-    }
-  }
-
-  void Finish() const {
-    for (auto it = node_.begin(); it != node_.end(); ++it) {
-      const std::string key = it->first.IsScalar() ? it->first.Scalar() : "?";
-      if (!known_.contains(key)) {
-        Fail(Path(key), "is an unknown field (value " + Describe(it->second) + ")");
-      }
-    }
-  }
-
-  std::string_view source() const { return source_; }
-
- private:
-  YAML::Node node_;
-  std::string path_;
-  std::string_view source_;
-  std::set<std::string> known_;
-  std::deque<YAML::Node> found_;  // stable addresses for Find()
-};
-
-// Reads a sub-mapping; `*present` tells whether the key was there.
 template <typename Fn>
 void Section(Fields& parent, std::string_view key, bool* present, Fn&& fn) {
-  const YAML::Node* n = parent.Find(key);
-  if (present != nullptr) *present = n != nullptr;
-  if (n == nullptr) return;
-  Fields f(*n, parent.Path(key), parent.source());
-  fn(f);
-  f.Finish();
+  YamlSection(parent, key, present, std::forward<Fn>(fn));
 }
 
 constexpr double kMaxDistance = 10000.0;
@@ -170,41 +64,41 @@ void ParseWorld(Fields& f, WorldOptions* w) {
   const YAML::Node* route = f.Find("route");
   if (route == nullptr) f.Fail(f.Path("route"), "is missing (a list of [x, y] waypoints in metres)");
   if (!route->IsSequence() || route->size() < 2) {
-    f.Fail(f.Path("route"), "must be a list of at least 2 [x, y] waypoints, not " + Describe(*route));
+    f.Fail(f.Path("route"), "must be a list of at least 2 [x, y] waypoints, not " + DescribeYaml(*route));
   }
   for (std::size_t i = 0; i < route->size(); ++i) {
     const YAML::Node p = (*route)[i];
     const std::string field = f.Path("route") + "[" + std::to_string(i) + "]";
-    if (!p.IsSequence() || p.size() != 2) f.Fail(field, "must be [x, y], not " + Describe(p));
+    if (!p.IsSequence() || p.size() != 2) f.Fail(field, "must be [x, y], not " + DescribeYaml(p));
     w->route.push_back({f.Number(p[0], field + "[0]", -kMaxDistance, kMaxDistance),
                         f.Number(p[1], field + "[1]", -kMaxDistance, kMaxDistance)});
     if (i > 0 && w->route[i] == w->route[i - 1]) f.Fail(field, "repeats the previous waypoint");
   }
   Section(f, "facades", &w->facades.enabled, [&](Fields& s) {
     FacadeOptions& o = w->facades;
-    s.GetSide("side", &o.side);
-    s.GetRange("offset_m", 1.0, 200.0, &o.offset_m);
-    s.GetRange("length_m", 1.0, 500.0, &o.length_m);
-    s.GetRange("height_m", 1.0, 200.0, &o.height_m);
-    s.GetRange("gap_m", 0.0, 200.0, &o.gap_m);
+    GetSide(s, "side", &o.side);
+    GetRange(s, "offset_m", 1.0, 200.0, &o.offset_m);
+    GetRange(s, "length_m", 1.0, 500.0, &o.length_m);
+    GetRange(s, "height_m", 1.0, 200.0, &o.height_m);
+    GetRange(s, "gap_m", 0.0, 200.0, &o.gap_m);
     s.GetNumber("landmarks_per_m2", 0.0, 100.0, &o.landmarks_per_m2);
     s.GetNumber("lit_fraction", 0.0, 1.0, &o.lit_fraction);
   });
   Section(f, "trees", &w->trees.enabled, [&](Fields& s) {
     TreeOptions& o = w->trees;
-    s.GetSide("side", &o.side);
-    s.GetRange("offset_m", 0.0, 200.0, &o.offset_m);
-    s.GetRange("spacing_m", 0.5, 500.0, &o.spacing_m);
-    s.GetRange("crown_radius_m", 0.1, 20.0, &o.crown_radius_m);
-    s.GetRange("crown_height_m", 0.5, 50.0, &o.crown_height_m);
+    GetSide(s, "side", &o.side);
+    GetRange(s, "offset_m", 0.0, 200.0, &o.offset_m);
+    GetRange(s, "spacing_m", 0.5, 500.0, &o.spacing_m);
+    GetRange(s, "crown_radius_m", 0.1, 20.0, &o.crown_radius_m);
+    GetRange(s, "crown_height_m", 0.5, 50.0, &o.crown_height_m);
     s.GetNumber("landmarks_per_tree", 0.0, 100000.0, &o.landmarks_per_tree);
     s.GetNumber("evergreen_fraction", 0.0, 1.0, &o.evergreen_fraction);
   });
   Section(f, "poles", &w->poles.enabled, [&](Fields& s) {
     PoleOptions& o = w->poles;
-    s.GetSide("side", &o.side);
-    s.GetRange("offset_m", 0.0, 200.0, &o.offset_m);
-    s.GetRange("spacing_m", 1.0, 1000.0, &o.spacing_m);
+    GetSide(s, "side", &o.side);
+    GetRange(s, "offset_m", 0.0, 200.0, &o.offset_m);
+    GetRange(s, "spacing_m", 1.0, 1000.0, &o.spacing_m);
     s.GetNumber("landmarks_per_pole", 0.0, 10000.0, &o.landmarks_per_pole);
     s.GetNumber("street_light_fraction", 0.0, 1.0, &o.street_light_fraction);
     s.GetNumber("light_height_m", 1.0, 50.0, &o.light_height_m);
@@ -219,7 +113,7 @@ void ParseWorld(Fields& f, WorldOptions* w) {
   });
   Section(f, "parking", &w->parking.enabled, [&](Fields& s) {
     ParkingOptions& o = w->parking;
-    s.GetSide("side", &o.side);
+    GetSide(s, "side", &o.side);
     s.GetNumber("offset_m", 1.0, 200.0, &o.offset_m);
     s.GetInt("rows", 1, 20, &o.rows);
     s.GetNumber("row_spacing_m", 2.0, 50.0, &o.row_spacing_m);
@@ -304,7 +198,7 @@ Scenario ParseScenario(std::string_view yaml_text, std::string_view source) {
     throw InputError("scenario " + std::string(source) + ": not valid YAML: " + e.what());
   }
   Scenario sc;
-  Fields f(root, "", source);
+  Fields f(root, "", "scenario " + std::string(source));
   f.GetString("name", &sc.name);
   if (sc.name.empty()) f.Fail("name", "is missing or empty");
   f.GetString("description", &sc.description);
@@ -328,7 +222,7 @@ Scenario ParseScenario(std::string_view yaml_text, std::string_view source) {
     s.GetNumber("focal_px", 10.0, 10000.0, &o.focal_px);
     if (const YAML::Node* n = s.Find("distortion")) {
       if (!n->IsSequence() || n->size() != 4) {
-        s.Fail(s.Path("distortion"), "must be a list of 4 coefficients k1..k4, not " + Describe(*n));
+        s.Fail(s.Path("distortion"), "must be a list of 4 coefficients k1..k4, not " + DescribeYaml(*n));
       }
       for (int i = 0; i < 4; ++i) {
         o.distortion[i] = s.Number((*n)[i], s.Path("distortion") + "[" + std::to_string(i) + "]", -1.0, 1.0);
@@ -353,7 +247,7 @@ Scenario ParseScenario(std::string_view yaml_text, std::string_view source) {
     f.Fail("traversals", "must be a non-empty list of {date, time, weather}");
   }
   for (std::size_t i = 0; i < traversals->size(); ++i) {
-    Fields t((*traversals)[i], "traversals[" + std::to_string(i) + "]", source);
+    Fields t((*traversals)[i], "traversals[" + std::to_string(i) + "]", f.subject());
     TraversalSpec spec;
     t.GetString("date", &spec.date);
     t.GetString("time", &spec.time);
