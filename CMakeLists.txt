@@ -55,7 +55,7 @@ find_package(yaml-cpp REQUIRED)
 #       -> target perennial_<NAME>, alias perennial::<NAME>; public headers under libs/<NAME>/include
 #   perennial_add_service(NAME SOURCES ... [LINK ...])      -> executable build/bin/<NAME>
 #   perennial_add_test(NAME SOURCES ... [LINK ...] [LABELS label])  -> gtest executable test_<NAME>,
-#       discovered by ctest, labelled <label> (default <NAME>)
+#       discovered by ctest, labelled <label> (default <NAME>); in CI (CI=true) a skip fails it
 #   perennial_add_benchmark(NAME SOURCES ... [LINK ...])    -> build/bin/bench_<NAME> (opt-in, not a test)
 
 function(perennial_warnings target)
@@ -94,8 +94,8 @@ function(perennial_add_test NAME)
   cmake_parse_arguments(ARG "" "" "SOURCES;LINK;LABELS" ${ARGN})
   set(target test_${NAME})
   add_executable(${target} ${ARG_SOURCES})
-  target_link_libraries(${target} PRIVATE ${ARG_LINK} perennial::testing GTest::gtest GTest::gmock
-                                          GTest::gtest_main)
+  # perennial::testing brings the main (not GTest::gtest_main): in CI a skipped test fails the run.
+  target_link_libraries(${target} PRIVATE ${ARG_LINK} perennial::testing GTest::gtest GTest::gmock)
   perennial_warnings(${target})
   include(GoogleTest)
   # The build's binaries and sources are compiled in (perennial/testing/data.h), so a test runs the

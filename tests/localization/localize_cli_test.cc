@@ -8,6 +8,7 @@
 
 #include "perennial/testing/command.h"
 #include "perennial/testing/data.h"
+#include "perennial/testing/suite_set_up.h"
 
 namespace perennial::localization {
 namespace {
@@ -17,21 +18,26 @@ using nlohmann::json;
 using testing::RunCommand;
 using testing::ShellQuote;
 
+// The quick scenario and a map of its midday sortie, made once for the suite; if either command
+// fails, every test of the suite fails with its error (testing::SuiteSetUp).
 class LocalizeCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new fs::path(fs::temp_directory_path() / ("perennial_localize_" + std::to_string(::getpid())));
-    fs::remove_all(*dir_);
-    fs::create_directories(*dir_);
-    const std::string bin = ShellQuote(testing::PerennialBin().string());
-    const auto sim = RunCommand(bin + " simulate --scenario quick --seed 1 --quiet --out " +
-                                ShellQuote((*dir_ / "sim").string()));
-    ASSERT_EQ(sim.exit_code, 0) << sim.err;
-    const auto build = RunCommand(bin + " map build --poses ground-truth --frames ::2 --sortie " +
-                                  ShellQuote(Sortie("sortie_00").string()) + " --out " +
-                                  ShellQuote((*dir_ / "map.db").string()));
-    ASSERT_EQ(build.exit_code, 0) << build.err;
+    set_up_.Run([] {
+      fs::remove_all(*dir_);
+      fs::create_directories(*dir_);
+      const std::string bin = ShellQuote(testing::PerennialBin().string());
+      const auto sim = RunCommand(bin + " simulate --scenario quick --seed 1 --quiet --out " +
+                                  ShellQuote((*dir_ / "sim").string()));
+      ASSERT_EQ(sim.exit_code, 0) << "perennial simulate: " << sim.err;
+      const auto build = RunCommand(bin + " map build --poses ground-truth --frames ::2 --sortie " +
+                                    ShellQuote(Sortie("sortie_00").string()) + " --out " +
+                                    ShellQuote((*dir_ / "map.db").string()));
+      ASSERT_EQ(build.exit_code, 0) << "perennial map build: " << build.err;
+    });
   }
+  void SetUp() override { set_up_.Check(); }
   static void TearDownTestSuite() {
     fs::remove_all(*dir_);
     delete dir_;
@@ -47,8 +53,10 @@ class LocalizeCli : public ::testing::Test {
                       ShellQuote((*dir_ / "map.db").string()) + " --sortie " +
                       ShellQuote(Sortie(sortie).string()) + " " + extra);
   }
+  static testing::SuiteSetUp set_up_;
   static fs::path* dir_;
 };
+testing::SuiteSetUp LocalizeCli::set_up_;
 fs::path* LocalizeCli::dir_ = nullptr;
 
 // The paper's coverage criterion: a sortie whose prior-to-refined translation RMS stays under

@@ -16,6 +16,7 @@
 #include "perennial/io/recording.h"
 #include "perennial/map/map_store.h"
 #include "perennial/testing/data.h"
+#include "perennial/testing/suite_set_up.h"
 
 namespace perennial::mapping {
 namespace {
@@ -55,13 +56,18 @@ std::vector<Eigen::Vector3d> ReadWorldLandmarks(const std::filesystem::path& csv
   return out;
 }
 
+// The quick scenario, simulated once for the suite; if that fails, every test of the suite fails
+// with its error (testing::SuiteSetUp).
 class MapBuildCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new std::filesystem::path(testing::TempDir("mapping_cli"));
-    const RunResult sim = RunPerennial("simulate --scenario quick --seed 1 --out " + dir_->string());
-    ASSERT_EQ(sim.status, 0) << sim.out;
+    set_up_.Run([] {
+      const RunResult sim = RunPerennial("simulate --scenario quick --seed 1 --out " + dir_->string());
+      ASSERT_EQ(sim.status, 0) << "perennial simulate: " << sim.out;
+    });
   }
+  void SetUp() override { set_up_.Check(); }
   static void TearDownTestSuite() { delete dir_; }
   static std::filesystem::path Sortie() {
     for (const auto& entry : std::filesystem::directory_iterator(*dir_)) {
@@ -69,8 +75,10 @@ class MapBuildCli : public ::testing::Test {
     }
     return {};
   }
+  static testing::SuiteSetUp set_up_;
   static std::filesystem::path* dir_;
 };
+testing::SuiteSetUp MapBuildCli::set_up_;
 std::filesystem::path* MapBuildCli::dir_ = nullptr;
 
 TEST_F(MapBuildCli, BuildsAValidMapNearTheTrueLandmarks) {

@@ -16,6 +16,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <stdexcept>
 #include <string>
 
 #include "perennial/common/error.h"
@@ -26,6 +27,7 @@
 #include "perennial/map/map_store.h"
 #include "perennial/testing/command.h"
 #include "perennial/testing/data.h"
+#include "perennial/testing/suite_set_up.h"
 
 namespace perennial::mapping {
 namespace {
@@ -127,26 +129,26 @@ UpdateOptions QuietOptions() {
   return o;
 }
 
-// The quick scenario, simulated once per suite.
+// The quick scenario, simulated once per suite; if that (or the rest of a suite's set-up) fails,
+// every test of the suite fails with its error (testing::SuiteSetUp).
 class Simulated : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
+  static void SetUpTestSuite() { set_up_.Run(&Simulate); }
+  // Throws when `perennial simulate` fails, so that MapUpdate's set-up stops there too.
+  static void Simulate() {
     dir_ = new fs::path(fs::temp_directory_path() / ("perennial_map_update_" + std::to_string(::getpid())));
     fs::remove_all(*dir_);
     fs::create_directories(*dir_);
     const auto sim = RunCommand(ShellQuote(testing::PerennialBin().string()) +
                                 " simulate --scenario quick --seed 1 --quiet --out " + ShellQuote((*dir_ / "sim").string()));
-    simulated_ = sim.exit_code == 0;
-    ASSERT_EQ(sim.exit_code, 0) << sim.err;
+    if (sim.exit_code != 0) throw std::runtime_error("perennial simulate failed: " + sim.err);
   }
   static void TearDownTestSuite() {
     fs::remove_all(*dir_);
     delete dir_;
     dir_ = nullptr;
   }
-  void SetUp() override {
-    if (!simulated_) GTEST_SKIP() << "the simulation failed";
-  }
+  void SetUp() override { set_up_.Check(); }
   static fs::path Sortie(const std::string& prefix) {
     for (const auto& e : fs::directory_iterator(*dir_ / "sim")) {
       if (e.path().filename().string().rfind(prefix, 0) == 0) return e.path();
@@ -161,19 +163,23 @@ class Simulated : public ::testing::Test {
     UpdateMapFile(path, Sortie("sortie_00"), options);
     return path;
   }
+  static testing::SuiteSetUp set_up_;  // of the suite now running (Simulated or MapUpdate)
   static fs::path* dir_;
-  static bool simulated_;
 };
+testing::SuiteSetUp Simulated::set_up_;
 fs::path* Simulated::dir_ = nullptr;
-bool Simulated::simulated_ = false;
 
 // The sequence midday (first), afternoon (observation), dusk at a 2 cm threshold (rich), night
 // (rich), and the night on a copy of the daylight map, run once per suite.
 class MapUpdate : public Simulated {
  protected:
   static void SetUpTestSuite() {
-    Simulated::SetUpTestSuite();
-    if (!simulated_) return;
+    set_up_.Run([] {
+      Simulate();
+      UpdateInSequence();
+    });
+  }
+  static void UpdateInSequence() {
     state_ = new State;
     State& s = *state_;
     s.map_path = *dir_ / "map.db";
@@ -228,10 +234,6 @@ class MapUpdate : public Simulated {
     state_ = nullptr;
     Simulated::TearDownTestSuite();
   }
-  void SetUp() override {
-    if (state_ == nullptr || state_->after_night.sessions().size() != 4) GTEST_SKIP() << "the suite's set-up failed";
-  }
-
   struct State {
     fs::path map_path;
     UpdateResult first, afternoon, lost_night, dusk, night;

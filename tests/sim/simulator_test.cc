@@ -16,6 +16,7 @@
 #include "perennial/sim/simulator.h"
 #include "perennial/testing/data.h"
 #include "perennial/testing/mcap_js.h"
+#include "perennial/testing/suite_set_up.h"
 
 namespace perennial::sim {
 namespace {
@@ -50,19 +51,23 @@ Sortie ReadSortie(const fs::path& path) {
   return s;
 }
 
-// The quick scenario is generated once for the whole suite (it takes about a second).
+// The quick scenario is generated once for the whole suite (it takes about a second); if that
+// throws or fails, every test of the suite fails with its error (testing::SuiteSetUp).
 class QuickScenario : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new fs::path(fs::temp_directory_path() / ("perennial_sim_quick_" + std::to_string(::getpid())));
-    fs::remove_all(*dir_);
-    SimulateOptions options;
-    options.show_progress = false;
-    options.sync_files = false;
-    summary_ = new SimulationSummary(Simulate(LoadScenario("quick"), 7, *dir_ / "a", options));
-    sorties_ = new std::vector<Sortie>();
-    for (const SortieSummary& s : summary_->sorties) sorties_->push_back(ReadSortie(*dir_ / "a" / s.file));
+    set_up_.Run([] {
+      fs::remove_all(*dir_);
+      SimulateOptions options;
+      options.show_progress = false;
+      options.sync_files = false;
+      summary_ = new SimulationSummary(Simulate(LoadScenario("quick"), 7, *dir_ / "a", options));
+      sorties_ = new std::vector<Sortie>();
+      for (const SortieSummary& s : summary_->sorties) sorties_->push_back(ReadSortie(*dir_ / "a" / s.file));
+    });
   }
+  void SetUp() override { set_up_.Check(); }
   static void TearDownTestSuite() {
     fs::remove_all(*dir_);
     delete dir_;
@@ -70,10 +75,12 @@ class QuickScenario : public ::testing::Test {
     delete sorties_;
   }
 
+  static testing::SuiteSetUp set_up_;
   static fs::path* dir_;
   static SimulationSummary* summary_;
   static std::vector<Sortie>* sorties_;
 };
+testing::SuiteSetUp QuickScenario::set_up_;
 fs::path* QuickScenario::dir_ = nullptr;
 SimulationSummary* QuickScenario::summary_ = nullptr;
 std::vector<Sortie>* QuickScenario::sorties_ = nullptr;

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "perennial/common/data_dir.h"
+#include "perennial/testing/ci.h"
 
 namespace perennial::testing {
 
@@ -46,11 +47,17 @@ inline std::filesystem::path TempDir(const std::string& name) {
 
 }  // namespace perennial::testing
 
-// Skips the current test, saying why, when a shared data set is absent (a user's clone); CI has it.
-#define PERENNIAL_REQUIRE_DATA(var, relative)                                                  \
-  const auto var##_opt = ::perennial::FindData(relative);                                      \
-  if (!var##_opt) {                                                                            \
-    GTEST_SKIP() << "shared data " << (::perennial::DataDir() / (relative)).string()          \
-                 << " is absent: set PERENNIAL_DATA_DIR to the shared data folder to run this"; \
-  }                                                                                            \
+// Skips the current test, saying why, when a shared data set is absent (a user's clone); in CI
+// (CI=true), which has the data, its absence fails the test instead, naming the folder.
+#define PERENNIAL_REQUIRE_DATA(var, relative)                                                        \
+  const auto var##_opt = ::perennial::FindData(relative);                                            \
+  if (!var##_opt) {                                                                                  \
+    const std::string var##_absent =                                                                 \
+        "shared data " + (::perennial::DataDir() / (relative)).string() + " is absent";              \
+    if (::perennial::testing::InCi()) {                                                              \
+      FAIL() << var##_absent << ": in CI (CI=true) every test must run; the shared data folder is "  \
+             << ::perennial::DataDir().string() << " (PERENNIAL_DATA_DIR sets another)";            \
+    }                                                                                                \
+    GTEST_SKIP() << var##_absent << ": set PERENNIAL_DATA_DIR to the shared data folder to run this"; \
+  }                                                                                                  \
   const std::filesystem::path var = *var##_opt
