@@ -33,8 +33,6 @@ struct LocalizeArgs {
   bool quiet = false;
 };
 
-nlohmann::json OrNull(const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); }
-
 void Run(const LocalizeArgs& args) {
   const map::MapStore store = map::MapStore::Open(args.map, map::OpenMode::kReadOnly);
   const map::Map map = store.Load();
@@ -54,37 +52,46 @@ void Run(const LocalizeArgs& args) {
   options.show_progress = !args.quiet;
   const localization::SortieLocalization run = localization::LocalizeSortie(map, sortie, options);
 
-  nlohmann::json result = {{"iterations", run.iterations.size()},
-                           {"localized", run.localized},
-                           {"relocalizations", run.relocalizations},
-                           {"rms_prior_m", FiniteOrNull(run.rms_prior_m)},
-                           {"rms_gt_m", FiniteOrNull(run.rms_gt_m)},
-                           {"r_obs", OrNull(run.r_obs)},
-                           {"r_sel", OrNull(run.r_sel)},
-                           {"ms_per_iteration", run.ms_per_iteration}};
+  const nlohmann::json result = LocalizationJson(run);
   if (!args.trajectory.empty()) io::WriteTumTrajectory(std::filesystem::path(args.trajectory), run.estimate);
   if (!args.out.empty()) {
-    nlohmann::json records = nlohmann::json::array();
-    for (const localization::SortieIteration& it : run.iterations) {
-      const localization::IterationResult& r = it.result;
-      records.push_back(
-          {{"frame", it.frame_index}, {"stamp_ns", r.stamp_ns}, {"localized", r.localized},
-           {"relocalization", r.relocalization}, {"status", r.status}, {"candidates", r.candidates},
-           {"selected", r.selected}, {"matches", r.matches}, {"inliers", r.inliers},
-           {"reference_inliers", r.reference_inliers ? nlohmann::json(*r.reference_inliers) : nlohmann::json()},
-           {"prior_error_m", (r.prior_map_from_body.translation - r.map_from_body.translation).norm()},
-           {"gt_error_m", it.ground_truth ? nlohmann::json((r.map_from_body.translation - it.ground_truth->translation).norm())
-                                          : nlohmann::json()},
-           {"seconds", r.seconds}});
-    }
     nlohmann::json doc = result;
-    doc["records"] = records;
+    doc["records"] = LocalizationRecords(run);
     std::ofstream(args.out) << doc.dump(1) << '\n';
   }
   PrintJson(result);
 }
 
 }  // namespace
+
+nlohmann::json LocalizationJson(const localization::SortieLocalization& run) {
+  const auto or_null = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); };
+  return {{"iterations", run.iterations.size()},
+          {"localized", run.localized},
+          {"relocalizations", run.relocalizations},
+          {"rms_prior_m", FiniteOrNull(run.rms_prior_m)},
+          {"rms_gt_m", FiniteOrNull(run.rms_gt_m)},
+          {"r_obs", or_null(run.r_obs)},
+          {"r_sel", or_null(run.r_sel)},
+          {"ms_per_iteration", run.ms_per_iteration}};
+}
+
+nlohmann::json LocalizationRecords(const localization::SortieLocalization& run) {
+  nlohmann::json records = nlohmann::json::array();
+  for (const localization::SortieIteration& it : run.iterations) {
+    const localization::IterationResult& r = it.result;
+    records.push_back(
+        {{"frame", it.frame_index}, {"stamp_ns", r.stamp_ns}, {"localized", r.localized},
+         {"relocalization", r.relocalization}, {"status", r.status}, {"candidates", r.candidates},
+         {"selected", r.selected}, {"matches", r.matches}, {"inliers", r.inliers},
+         {"reference_inliers", r.reference_inliers ? nlohmann::json(*r.reference_inliers) : nlohmann::json()},
+         {"prior_error_m", (r.prior_map_from_body.translation - r.map_from_body.translation).norm()},
+         {"gt_error_m", it.ground_truth ? nlohmann::json((r.map_from_body.translation - it.ground_truth->translation).norm())
+                                        : nlohmann::json()},
+         {"seconds", r.seconds}});
+  }
+  return records;
+}
 
 void RegisterLocalizeCommands(CLI::App& app) {
   auto args = std::make_shared<LocalizeArgs>();

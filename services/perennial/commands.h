@@ -9,6 +9,9 @@
 namespace perennial::summarization {
 struct SummarizationResult;
 }  // namespace perennial::summarization
+namespace perennial::localization {
+struct SortieLocalization;
+}  // namespace perennial::localization
 
 namespace perennial::cli {
 
@@ -22,11 +25,18 @@ void RegisterLocalizeCommands(CLI::App& app);  // perennial localize
 void RegisterSimulateCommands(CLI::App& app);  // perennial simulate ...
 void RegisterIngestCommands(CLI::App& app);    // perennial ingest
 void RegisterSummarizeCommands(CLI::App& app);  // perennial summarize
+void RegisterLaunchCommands(CLI::App& app);     // perennial launch
 
 // Prints a result document on stdout (pretty, with a final newline).
 void PrintJson(const nlohmann::json& doc);
 // A finite number as itself, NaN or infinity as null (JSON has no NaN).
 nlohmann::json FiniteOrNull(double value);
+
+// The metrics of a localized sortie as `perennial localize` and `perennial play` print them
+// (iterations, localized, relocalizations, rms_prior_m, rms_gt_m, r_obs, r_sel, ms_per_iteration),
+// and its per-iteration records (cmd_localize.cc).
+nlohmann::json LocalizationJson(const localization::SortieLocalization& run);
+nlohmann::json LocalizationRecords(const localization::SortieLocalization& run);
 
 // The summarization report as `perennial summarize` and `perennial ingest` print it (cmd_summarize.cc).
 nlohmann::json SummaryJson(const summarization::SummarizationResult& result, size_t landmarks_before,

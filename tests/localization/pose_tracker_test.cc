@@ -156,6 +156,7 @@ TEST_F(TrackerTest, TracksEveryFrameAndFeedsEachSelectionBackWithTheNextRequest)
     ASSERT_TRUE(request.prior_map_from_body.has_value());
     if (previous) {
       EXPECT_EQ(request.feedback_request_id, previous->request_id);
+      EXPECT_EQ(request.feedback_map_version, 3);
       EXPECT_EQ(request.observed, previous->observed);
     } else {
       EXPECT_EQ(request.feedback_request_id, 0u);
@@ -367,6 +368,7 @@ TEST_F(TrackerTest, SelectorRefusesMalformedRequestsAndKeepsItsState) {
   // so the right feedback is still applied afterwards.
   SelectionRequest bad = Track(6, world_.truth[1]);
   bad.feedback_request_id = 5;
+  bad.feedback_map_version = 3;
   std::set<map::LandmarkId> sent(first.landmarks.ids.begin(), first.landmarks.ids.end());
   map::LandmarkId outside(1);
   while (sent.count(outside)) outside = map::LandmarkId(outside.value() + 1);
@@ -374,10 +376,12 @@ TEST_F(TrackerTest, SelectorRefusesMalformedRequestsAndKeepsItsState) {
   EXPECT_THROW(Answer(bad), InputError);
   SelectionRequest twice = Track(6, world_.truth[1]);
   twice.feedback_request_id = 5;
+  twice.feedback_map_version = 3;
   twice.observed = {first.landmarks.ids[0], first.landmarks.ids[0]};
   EXPECT_THROW(Answer(twice), InputError);
   SelectionRequest good = Track(6, world_.truth[1]);
   good.feedback_request_id = 5;
+  good.feedback_map_version = 3;
   good.observed = {first.landmarks.ids[0]};
   EXPECT_NO_THROW(Answer(good));
   EXPECT_EQ(selector_.Stats("car")->feedback_applied, 1u);

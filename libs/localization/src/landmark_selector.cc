@@ -128,7 +128,8 @@ LandmarkSet LandmarkSelector::Gather(const std::vector<uint32_t>& landmarks) con
 
 void LandmarkSelector::ApplyFeedback(VehicleState& state, const SelectionRequest& request) {
   if (request.feedback_request_id == 0) return;
-  if (request.feedback_request_id != state.selection_request_id || state.selection_version != map_->version()) {
+  if (request.feedback_request_id != state.selection_request_id || state.selection_version != map_->version() ||
+      request.feedback_map_version != state.selection_version) {
     ++state.stats.feedback_dropped;
     return;
   }

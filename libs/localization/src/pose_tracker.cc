@@ -149,8 +149,10 @@ SelectionRequest PoseTracker::MakeRequest(RequestPurpose purpose) {
   request.prior_map_from_body = open_->prior;
   request.with_reference = options_.compute_reference && purpose == RequestPurpose::kTrack;
   request.feedback_request_id = feedback_request_id_;
+  request.feedback_map_version = feedback_map_version_;
   request.observed = std::move(feedback_);
   feedback_request_id_ = 0;
+  feedback_map_version_ = 0;
   feedback_.clear();
   open_->request = request;
   return request;
@@ -287,6 +289,7 @@ TrackerStep PoseTracker::Continue(const Selection& answer) {
       }
       // O_k goes back with the next request, whatever happens next in this iteration.
       feedback_request_id_ = answer.request_id;
+      feedback_map_version_ = answer.map_version;
       feedback_ = solved.observed;
       if (options_.compute_reference && !answer.reference.empty()) {
         const Solved reference = Track(open.frame, *open.prior, answer.reference);
@@ -314,6 +317,7 @@ TrackerStep PoseTracker::Continue(const Selection& answer) {
   again.prior_map_from_body = r.prior_map_from_body;
   again.map_from_body = r.prior_map_from_body;
   again.candidates = answer.candidates;
+  again.selected = answer.landmarks.size();
   if (!answer.ok()) {
     again.status = answer.status;
   } else {

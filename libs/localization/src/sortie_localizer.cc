@@ -43,6 +43,41 @@ double Rms(double sum_sq, size_t n) {
 
 }  // namespace
 
+SortieLocalization SummarizeIterations(std::vector<SortieIteration> iterations) {
+  SortieLocalization out;
+  std::map<map::LandmarkId, uint32_t> observed;
+  double prior_sq = 0.0, gt_sq = 0.0, r_obs_sum = 0.0, r_sel_sum = 0.0, seconds = 0.0;
+  size_t prior_n = 0, gt_n = 0, r_obs_n = 0, r_sel_n = 0;
+  for (const SortieIteration& it : iterations) {
+    const IterationResult& r = it.result;
+    if (r.relocalization) ++out.relocalizations;
+    seconds += r.seconds;
+    if (r.localized) {
+      ++out.localized;
+      if (!r.relocalization) {
+        prior_sq += (r.prior_map_from_body.translation - r.map_from_body.translation).squaredNorm();
+        ++prior_n;
+      }
+      if (it.ground_truth) {
+        gt_sq += (r.map_from_body.translation - it.ground_truth->translation).squaredNorm();
+        ++gt_n;
+      }
+      out.estimate.poses.push_back({r.stamp_ns, r.map_from_body});
+      for (const map::LandmarkId l : r.observed) ++observed[l];
+    }
+    if (r.r_obs) { r_obs_sum += *r.r_obs; ++r_obs_n; }
+    if (r.r_sel) { r_sel_sum += *r.r_sel; ++r_sel_n; }
+  }
+  out.rms_prior_m = Rms(prior_sq, prior_n);
+  out.rms_gt_m = Rms(gt_sq, gt_n);
+  if (r_obs_n) out.r_obs = r_obs_sum / static_cast<double>(r_obs_n);
+  if (r_sel_n) out.r_sel = r_sel_sum / static_cast<double>(r_sel_n);
+  out.ms_per_iteration = iterations.empty() ? 0.0 : 1e3 * seconds / static_cast<double>(iterations.size());
+  out.observed_counts.assign(observed.begin(), observed.end());
+  out.iterations = std::move(iterations);
+  return out;
+}
+
 void CheckSortieRig(const map::Map& map, const io::Sortie& sortie) {
   const std::string layout = io::RigLayout(sortie.rig_message);
   std::vector<std::string> recorded;
@@ -83,10 +118,8 @@ SortieLocalization LocalizeSortie(const map::Map& map, const io::Sortie& sortie,
   const std::string vehicle = sortie.rig_message.vehicle_id.empty() ? "vehicle" : sortie.rig_message.vehicle_id;
   const auto select = [&](const SelectionRequest& request) { return selector.Select(vehicle, request); };
 
-  SortieLocalization out;
-  std::map<map::LandmarkId, uint32_t> observed;
-  double prior_sq = 0.0, gt_sq = 0.0, r_obs_sum = 0.0, r_sel_sum = 0.0, seconds = 0.0;
-  size_t prior_n = 0, gt_n = 0, r_obs_n = 0, r_sel_n = 0;
+  std::vector<SortieIteration> iterations;
+  iterations.reserve(sortie.frames.size());
   size_t next_odometry = 0;
   Progress progress("localize " + sortie.path.filename().string(), sortie.frames.size(), options.show_progress);
   for (size_t k = 0; k < sortie.frames.size(); ++k) {
@@ -104,35 +137,11 @@ SortieLocalization LocalizeSortie(const map::Map& map, const io::Sortie& sortie,
       tracker.AddOdometry(sortie.odometry[next_odometry++]);
     }
     it.result = tracker.Run(frame.features, select);
-    const IterationResult& r = it.result;
-    if (r.relocalization) ++out.relocalizations;
-    seconds += r.seconds;
-    if (r.localized) {
-      ++out.localized;
-      if (!r.relocalization) {
-        prior_sq += (r.prior_map_from_body.translation - r.map_from_body.translation).squaredNorm();
-        ++prior_n;
-      }
-      if (it.ground_truth) {
-        gt_sq += (r.map_from_body.translation - it.ground_truth->translation).squaredNorm();
-        ++gt_n;
-      }
-      out.estimate.poses.push_back({frame.stamp_ns, r.map_from_body});
-      for (const map::LandmarkId l : r.observed) ++observed[l];
-    }
-    if (r.r_obs) { r_obs_sum += *r.r_obs; ++r_obs_n; }
-    if (r.r_sel) { r_sel_sum += *r.r_sel; ++r_sel_n; }
-    out.iterations.push_back(std::move(it));
+    iterations.push_back(std::move(it));
     progress.Advance();
   }
   progress.Finish();
-  out.rms_prior_m = Rms(prior_sq, prior_n);
-  out.rms_gt_m = Rms(gt_sq, gt_n);
-  if (r_obs_n) out.r_obs = r_obs_sum / static_cast<double>(r_obs_n);
-  if (r_sel_n) out.r_sel = r_sel_sum / static_cast<double>(r_sel_n);
-  out.ms_per_iteration = 1e3 * seconds / static_cast<double>(sortie.frames.size());
-  out.observed_counts.assign(observed.begin(), observed.end());
-  return out;
+  return SummarizeIterations(std::move(iterations));
 }
 
 }  // namespace perennial::localization

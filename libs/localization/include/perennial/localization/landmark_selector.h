@@ -62,9 +62,11 @@ struct SelectionRequest {
   // Also return every candidate (the reference Omega(f_0, 1.0) of r_obs; evaluation only, it
   // multiplies what is sent by 1/sr).
   bool with_reference = false;
-  // Feedback of the previous kTrack selection: its request id (0: none) and O_{k-1}, the
-  // landmarks of that selection that were inliers (a subset of it).
+  // Feedback of the previous kTrack selection: its request id (0: none), the map version it was
+  // selected from, and O_{k-1}, the landmarks of that selection that were inliers (a subset of
+  // it).
   uint64_t feedback_request_id = 0;
+  map::MapVersion feedback_map_version = 0;
   std::vector<map::LandmarkId> observed;
 };
 

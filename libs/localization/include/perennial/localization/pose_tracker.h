@@ -104,7 +104,7 @@ struct IterationResult {
   size_t inliers = 0;  // |O_k|
   std::vector<map::LandmarkId> observed;  // O_k, sorted, once each
   std::vector<KeypointObservation> keypoint_observations;  // the inliers themselves
-  bool relocalization = false;  // solved by a relocalization (no ranking)
+  bool relocalization = false;  // solved by a relocalization (no ranking; selected = all sent)
   std::optional<size_t> reference_inliers;  // |O_k| under Omega(f_0, 1.0), when computed
   std::optional<double> r_sel;
   std::optional<double> r_obs;
@@ -193,6 +193,7 @@ class PoseTracker {
   uint64_t next_request_id_ = 1;
   // O_k of the last kTrack selection, not yet sent.
   uint64_t feedback_request_id_ = 0;
+  map::MapVersion feedback_map_version_ = 0;
   std::vector<map::LandmarkId> feedback_;
   std::optional<Open> open_;
 };

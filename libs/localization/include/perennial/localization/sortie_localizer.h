@@ -69,6 +69,10 @@ struct SortieLocalization {
   }
 };
 
+// The metrics above (and the estimate, the observed counts) of a sortie's iterations, however
+// they were run: LocalizeSortie in one process, `perennial play` through the mesh.
+SortieLocalization SummarizeIterations(std::vector<SortieIteration> iterations);
+
 // Throws InputError naming both layouts when the map's rich sessions recorded their rig layout
 // (session condition io::kRigCondition) and none of them has the sortie's (io::RigLayout).
 void CheckSortieRig(const map::Map& map, const io::Sortie& sortie);
