@@ -122,7 +122,8 @@ endfunction()
 # ---- the project -------------------------------------------------------------------------------
 
 # Layer order: each library may depend only on those before it (see libs/CMakeLists.txt).
-set(PERENNIAL_LIBS common geometry map io features localization mapping summarization sim dds)
+set(PERENNIAL_LIBS common geometry msg map eval io datasets features localization mapping
+                   summarization sim dds)
 
 add_subdirectory(idl)
 add_subdirectory(libs)

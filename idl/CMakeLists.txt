@@ -1,9 +1,9 @@
 # DDS topic types: the only contract between services. idlc turns them into the C library
-# perennial_idl (linked only by libs/dds and services); libs/io embeds the same files as the
+# perennial_idl (linked only by libs/dds and services); libs/msg embeds the same files as the
 # MCAP schema text (omgidl), so this folder is the single source of truth for both.
 #
 # Rules for the .idl files: every type states its extensibility (@final, so Cyclone DDS writes
-# plain XCDR1 that perennial::io reproduces byte for byte), includes are written as
+# plain XCDR1 that perennial::msg reproduces byte for byte), includes are written as
 # "perennial/msg/<file>.idl", and preprocessor lines serve only as include guards and includes
 # (the schema text drops every line that starts with '#').
 set(PERENNIAL_IDL_FILES

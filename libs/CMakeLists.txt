@@ -1,6 +1,13 @@
-# Layer order (PERENNIAL_LIBS in the top-level CMakeLists.txt) (each library may depend only on those before it):
-#   common -> geometry -> map -> io -> features -> localization -> mapping -> summarization -> sim
-#   dds (the only library that includes dds/dds.h) depends on io and the generated idl types.
+# Layer order (PERENNIAL_LIBS in the top-level CMakeLists.txt); each library may depend only on
+# those before it:
+#   common -> geometry -> msg -> map -> eval -> io -> datasets -> features -> localization
+#     -> mapping -> summarization -> sim -> dds
+#   msg       the message types and their CDR; links common, geometry (the rig conversion), Eigen
+#   eval      trajectories and their errors; before io because a sortie's ground truth is an
+#             eval::Trajectory and the EuRoC importer reads TUM ground truth
+#   io        MCAP recordings and sorties (msg, eval); datasets imports into recordings (io)
+#   dds       (the only library that includes dds/dds.h) depends on msg and the generated idl
+#             types, not on io: a service links MCAP only when it records.
 foreach(lib IN LISTS PERENNIAL_LIBS)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${lib}/CMakeLists.txt)
     add_subdirectory(${lib})

@@ -51,8 +51,8 @@
 #include "perennial/common/data_dir.h"
 #include "perennial/common/error.h"
 #include "perennial/common/progress.h"
+#include "perennial/eval/trajectory.h"
 #include "perennial/geometry/rigid3d.h"
-#include "perennial/io/trajectory.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -171,7 +171,7 @@ Protocol LoadKitti(const fs::path& dir) {
   Protocol protocol;
   protocol.name = "kitti07";
   protocol.camera.camera_matrix = p0.get_minor<3, 3>(0, 0);
-  const perennial::io::Trajectory truth = perennial::io::ReadKittiTrajectory(
+  const perennial::eval::Trajectory truth = perennial::eval::ReadKittiTrajectory(
       RequireFile(dir / "poses.txt"), RequireFile(dir / "times.txt"));
   for (size_t i = 0; i < truth.size(); ++i) {
     char name[32];
@@ -206,7 +206,7 @@ std::vector<double> ReadYamlNumbers(const fs::path& source, const cv::FileNode& 
 // The ground truth at `stamp_ns`, interpolated between the neighbouring poses. The TUM file keeps 5
 // decimals of a second, so its stamps may be up to 5 us off the image stamps they were taken at;
 // an image that far beyond the first or last pose is extrapolated, anything farther is an error.
-Rigid3d TruthAt(const perennial::io::Trajectory& truth, int64_t stamp_ns, const fs::path& source) {
+Rigid3d TruthAt(const perennial::eval::Trajectory& truth, int64_t stamp_ns, const fs::path& source) {
   constexpr int64_t kStampRoundingNs = 5'000;
   const auto& poses = truth.poses;
   if (poses.size() < 2 || stamp_ns < poses.front().stamp_ns - kStampRoundingNs ||
@@ -216,7 +216,7 @@ Rigid3d TruthAt(const perennial::io::Trajectory& truth, int64_t stamp_ns, const 
   }
   auto after = std::lower_bound(
       poses.begin(), poses.end(), stamp_ns,
-      [](const perennial::io::StampedPose& pose, int64_t stamp) { return pose.stamp_ns < stamp; });
+      [](const perennial::eval::StampedPose& pose, int64_t stamp) { return pose.stamp_ns < stamp; });
   after = std::clamp(after, poses.begin() + 1, poses.end() - 1);
   const auto& a = *(after - 1);
   const auto& b = *after;
@@ -247,7 +247,7 @@ Protocol LoadEuroc(const fs::path& dir) {
           t_bs.data()));
 
   const fs::path truth_path = RequireFile(dir / "groundtruth_tum.txt");
-  const perennial::io::Trajectory truth = perennial::io::ReadTumTrajectory(truth_path);
+  const perennial::eval::Trajectory truth = perennial::eval::ReadTumTrajectory(truth_path);
 
   // data.csv lists "stamp_ns,file"; only frames whose image is present belong to the excerpt.
   const fs::path index = RequireFile(cam_dir / "data.csv");

@@ -15,8 +15,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "perennial/io/messages_sim.h"
 #include "perennial/io/recording.h"
+#include "perennial/msg/messages_sim.h"
 #include "perennial/sim/simulator.h"
 
 namespace {

@@ -21,4 +21,4 @@ file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/dds_configs.cc
 
 perennial_add_library(dds
   SOURCES ${DDS_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/generated/dds_configs.cc
-  PUBLIC_LINK perennial::io perennial_idl CycloneDDS::ddsc)
+  PUBLIC_LINK perennial::msg perennial_idl CycloneDDS::ddsc)

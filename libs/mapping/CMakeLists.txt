@@ -3,5 +3,5 @@
 # session, bundle adjustment against the fixed map).
 perennial_add_library(mapping
   SOURCES src/triangulation.cc src/session_builder.cc src/session_adjustment.cc src/map_update.cc
-  PUBLIC_LINK perennial::map perennial::io perennial::geometry perennial::features perennial::localization
+  PUBLIC_LINK perennial::map perennial::io perennial::msg perennial::geometry perennial::features perennial::localization
   PRIVATE_LINK Ceres::ceres nlohmann_json::nlohmann_json)

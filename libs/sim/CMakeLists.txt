@@ -2,7 +2,7 @@
 perennial_add_library(sim
   SOURCES src/scenario.cc src/appearance.cc src/route.cc src/world.cc src/simulator.cc
           ${CMAKE_CURRENT_BINARY_DIR}/generated/scenarios_text.cc
-  PUBLIC_LINK perennial::geometry perennial::io perennial::common
+  PUBLIC_LINK perennial::geometry perennial::io perennial::msg perennial::common
   PRIVATE_LINK yaml-cpp nlohmann_json::nlohmann_json)
 
 # The scenario files of the repository (libs/sim/scenarios/*.yaml) are compiled in, so that built-in names

@@ -4,7 +4,7 @@
 
 #include "commands.h"
 #include "perennial/common/error.h"
-#include "perennial/io/dataset.h"
+#include "perennial/datasets/dataset.h"
 
 namespace perennial::cli {
 namespace {
@@ -18,9 +18,9 @@ struct ImportArgs {
 };
 
 void AddImport(CLI::App& import, const std::string& name, const std::string& help,
-               io::DatasetImportSummary (*importer)(const std::filesystem::path&,
+               datasets::DatasetImportSummary (*importer)(const std::filesystem::path&,
                                                     const std::filesystem::path&,
-                                                    const io::DatasetImportOptions&)) {
+                                                    const datasets::DatasetImportOptions&)) {
   auto args = std::make_shared<ImportArgs>();
   CLI::App* cmd = import.add_subcommand(name, help);
   cmd->add_option("DIR", args->dir, "Dataset folder")->required();
@@ -31,7 +31,7 @@ void AddImport(CLI::App& import, const std::string& name, const std::string& hel
       ->capture_default_str();
   cmd->add_flag("--quiet", args->quiet, "No progress on stderr");
   cmd->callback([args, importer, name] {
-    io::DatasetImportOptions options;
+    datasets::DatasetImportOptions options;
     const auto compression = io::ParseMcapCompression(args->compression);
     if (!compression) {
       throw InputError("--compression '" + args->compression + "' is not zstd, lz4 or none");
@@ -39,7 +39,7 @@ void AddImport(CLI::App& import, const std::string& name, const std::string& hel
     options.compression = *compression;
     options.vehicle_id = args->vehicle;
     options.show_progress = !args->quiet;
-    const io::DatasetImportSummary summary = importer(args->dir, args->out, options);
+    const datasets::DatasetImportSummary summary = importer(args->dir, args->out, options);
     PrintJson({{"dataset", summary.dataset},
                {"out", args->out},
                {"cameras", summary.cameras},
@@ -65,10 +65,10 @@ void RegisterDatasetCommands(CLI::App& app) {
   import->require_subcommand(1);
   AddImport(*import, "euroc",
             "EuRoC / ASL layout: every camera with its calibration, IMU, ground truth when present",
-            &io::ImportEuroc);
+            &datasets::ImportEuroc);
   AddImport(*import, "kitti",
             "KITTI odometry layout: image_0 (and image_1), calib.txt, times.txt, poses.txt when present",
-            &io::ImportKitti);
+            &datasets::ImportKitti);
 }
 
 }  // namespace perennial::cli

@@ -7,9 +7,9 @@
 #include "commands.h"
 #include "perennial/common/error.h"
 #include "perennial/common/progress.h"
-#include "perennial/io/recording.h"
-#include "perennial/io/trajectory.h"
+#include "perennial/eval/trajectory.h"
 #include "perennial/features/sortie_features.h"
+#include "perennial/io/recording.h"
 #include "perennial/io/sortie.h"
 #include "perennial/localization/sortie_localizer.h"
 #include "perennial/map/map_store.h"
@@ -62,7 +62,7 @@ void Run(const LocalizeArgs& args) {
                            {"r_obs", OrNull(run.r_obs)},
                            {"r_sel", OrNull(run.r_sel)},
                            {"ms_per_iteration", run.ms_per_iteration}};
-  if (!args.trajectory.empty()) io::WriteTumTrajectory(std::filesystem::path(args.trajectory), run.estimate);
+  if (!args.trajectory.empty()) eval::WriteTumTrajectory(std::filesystem::path(args.trajectory), run.estimate);
   if (!args.out.empty()) {
     nlohmann::json records = nlohmann::json::array();
     for (const localization::SortieIteration& it : run.iterations) {

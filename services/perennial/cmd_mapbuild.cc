@@ -6,10 +6,10 @@
 #include "commands.h"
 #include "perennial/common/error.h"
 #include "perennial/features/sortie_features.h"
-#include "perennial/io/rig_conversion.h"
 #include "perennial/io/sortie.h"
 #include "perennial/map/map_store.h"
 #include "perennial/mapping/session_builder.h"
+#include "perennial/msg/rig_conversion.h"
 
 namespace perennial::cli {
 namespace {
@@ -42,7 +42,7 @@ nlohmann::json MapBuild(const MapBuildArgs& args) {
     throw InputError(args.sortie + ": no landmark could be triangulated from " + std::to_string(keyframes.size()) +
                      " keyframes");
   }
-  build.input.session.conditions[std::string(io::kRigCondition)] = io::RigLayout(sortie.rig_message);
+  build.input.session.conditions[std::string(msg::kRigCondition)] = msg::RigLayout(sortie.rig_message);
   map::MapStore store = map::MapStore::Open(args.out, map::OpenMode::kCreate);
   const map::RichSessionIds ids = store.AddRichSession(build.input);
   return {{"session_id", ids.session.value()},

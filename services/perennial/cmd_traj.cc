@@ -6,8 +6,8 @@
 
 #include "commands.h"
 #include "perennial/common/error.h"
-#include "perennial/io/trajectory.h"
-#include "perennial/io/trajectory_metrics.h"
+#include "perennial/eval/trajectory.h"
+#include "perennial/eval/trajectory_metrics.h"
 
 namespace perennial::cli {
 namespace {
@@ -48,12 +48,12 @@ void AddCommonOptions(CLI::App* cmd, TrajArgs* args) {
       ->capture_default_str();
 }
 
-io::Trajectory Load(const std::string& path, const std::string& format, const std::string& times) {
-  std::optional<io::TrajectoryFormat> parsed;
-  if (!format.empty()) parsed = io::TrajectoryFormatFromName(format);
+eval::Trajectory Load(const std::string& path, const std::string& format, const std::string& times) {
+  std::optional<eval::TrajectoryFormat> parsed;
+  if (!format.empty()) parsed = eval::TrajectoryFormatFromName(format);
   std::optional<std::filesystem::path> times_path;
   if (!times.empty()) times_path = times;
-  return io::ReadTrajectory(path, parsed, times_path);
+  return eval::ReadTrajectory(path, parsed, times_path);
 }
 
 int64_t SecondsToNs(double seconds, const char* what) {
@@ -63,14 +63,14 @@ int64_t SecondsToNs(double seconds, const char* what) {
   return std::llround(seconds * 1e9);
 }
 
-io::AssociationOptions Association(const TrajArgs& args) {
-  io::AssociationOptions options;
+eval::AssociationOptions Association(const TrajArgs& args) {
+  eval::AssociationOptions options;
   options.max_difference_ns = SecondsToNs(args.max_difference_s, "--max-diff");
   options.estimate_offset_ns = SecondsToNs(args.offset_s, "--offset");
   return options;
 }
 
-nlohmann::json StatisticsJson(const io::ErrorStatistics& s) {
+nlohmann::json StatisticsJson(const eval::ErrorStatistics& s) {
   return {{"rmse", s.rmse}, {"mean", s.mean}, {"median", s.median}, {"std", s.std},
           {"min", s.min},   {"max", s.max},   {"sse", s.sse},       {"n", s.n}};
 }
@@ -87,12 +87,12 @@ void RegisterTrajCommands(CLI::App& app) {
   AddCommonOptions(ape, ape_args.get());
   ape->callback([ape_args] {
     const TrajArgs& args = *ape_args;
-    const io::Trajectory reference = Load(args.reference, args.reference_format, args.reference_times);
-    const io::Trajectory estimate = Load(args.estimate, args.estimate_format, args.estimate_times);
-    io::ApeOptions options;
-    options.alignment = *io::AlignmentFromName(args.alignment);
+    const eval::Trajectory reference = Load(args.reference, args.reference_format, args.reference_times);
+    const eval::Trajectory estimate = Load(args.estimate, args.estimate_format, args.estimate_times);
+    eval::ApeOptions options;
+    options.alignment = *eval::AlignmentFromName(args.alignment);
     options.association = Association(args);
-    const io::ApeResult result = io::ComputeApe(reference, estimate, options);
+    const eval::ApeResult result = eval::ComputeApe(reference, estimate, options);
     PrintJson(StatisticsJson(result.statistics));
   });
 
@@ -109,14 +109,14 @@ void RegisterTrajCommands(CLI::App& app) {
                 "every pair (i, i + delta) instead of consecutive non-overlapping ones");
   rpe->callback([rpe_args, delta, all_pairs] {
     const TrajArgs& args = *rpe_args;
-    const io::Trajectory reference = Load(args.reference, args.reference_format, args.reference_times);
-    const io::Trajectory estimate = Load(args.estimate, args.estimate_format, args.estimate_times);
-    io::RpeOptions options;
-    options.alignment = *io::AlignmentFromName(args.alignment);
+    const eval::Trajectory reference = Load(args.reference, args.reference_format, args.reference_times);
+    const eval::Trajectory estimate = Load(args.estimate, args.estimate_format, args.estimate_times);
+    eval::RpeOptions options;
+    options.alignment = *eval::AlignmentFromName(args.alignment);
     options.association = Association(args);
     options.delta = *delta;
     options.all_pairs = *all_pairs;
-    PrintJson(StatisticsJson(io::ComputeRpe(reference, estimate, options).statistics));
+    PrintJson(StatisticsJson(eval::ComputeRpe(reference, estimate, options).statistics));
   });
 }
 

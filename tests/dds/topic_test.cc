@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "dds_test_support.h"
-#include "perennial/io/messages_testing.h"
+#include "perennial/msg/messages_testing.h"
 
 namespace perennial::dds {
 namespace {

@@ -9,9 +9,9 @@
 
 #include "dds_test_support.h"
 #include "perennial/dds/topic.h"
-#include "perennial/io/cdr.h"
-#include "perennial/io/messages.h"
-#include "perennial/io/messages_testing.h"
+#include "perennial/msg/cdr.h"
+#include "perennial/msg/messages.h"
+#include "perennial/msg/messages_testing.h"
 
 namespace perennial::dds {
 namespace {

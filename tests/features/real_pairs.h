@@ -13,11 +13,11 @@
 #include <vector>
 
 #include "perennial/common/error.h"
+#include "perennial/eval/trajectory.h"
 #include "perennial/features/extractor.h"
 #include "perennial/features/matching.h"
 #include "perennial/geometry/camera.h"
 #include "perennial/geometry/rigid3d.h"
-#include "perennial/io/trajectory.h"
 
 namespace perennial::features::testing {
 
@@ -57,7 +57,7 @@ inline ImagePair KittiPair(const std::filesystem::path& dir, int i, int j) {
                  geometry::Camera::Pinhole(1, 1, 1, 1, 0, 0), {}};
   pair.camera_a = KittiCamera(dir, static_cast<int>(pair.a.width), static_cast<int>(pair.a.height));
   pair.camera_b = pair.camera_a;
-  const io::Trajectory poses = io::ReadKittiTrajectory(dir / "poses.txt");
+  const eval::Trajectory poses = eval::ReadKittiTrajectory(dir / "poses.txt");
   Check(static_cast<size_t>(std::max(i, j)) < poses.size(), "KITTI poses.txt is too short");
   pair.a_from_b = poses.poses[i].world_from_body.Inverse() * poses.poses[j].world_from_body;
   return pair;

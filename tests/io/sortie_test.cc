@@ -15,8 +15,8 @@
 
 #include "perennial/common/error.h"
 #include "perennial/io/mcap_reader.h"
-#include "perennial/io/messages_testing.h"
 #include "perennial/io/recording.h"
+#include "perennial/msg/messages_testing.h"
 #include "perennial/testing/data.h"
 
 namespace perennial::io {

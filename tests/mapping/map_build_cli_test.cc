@@ -12,9 +12,9 @@
 #include <string>
 
 #include "perennial/io/mcap_reader.h"
-#include "perennial/io/messages_sim.h"
 #include "perennial/io/recording.h"
 #include "perennial/map/map_store.h"
+#include "perennial/msg/messages_sim.h"
 #include "perennial/testing/data.h"
 
 namespace perennial::mapping {

@@ -20,10 +20,10 @@
 
 #include "perennial/common/error.h"
 #include "perennial/io/recording.h"
-#include "perennial/io/rig_conversion.h"
 #include "perennial/io/sortie.h"
 #include "perennial/map/invariants.h"
 #include "perennial/map/map_store.h"
+#include "perennial/msg/rig_conversion.h"
 #include "perennial/testing/command.h"
 #include "perennial/testing/data.h"
 
@@ -252,7 +252,7 @@ TEST_F(MapUpdate, TheFirstSortieMakesANewMapFromItsGroundTruth) {
   EXPECT_EQ(session.name, Sortie("sortie_00").stem().string());
   EXPECT_EQ(json::parse(session.decision).at("kind"), "first");
   const io::Sortie sortie = io::ReadSortie(Sortie("sortie_00"), {});
-  EXPECT_EQ(session.conditions.at(std::string(io::kRigCondition)), io::RigLayout(sortie.rig_message));
+  EXPECT_EQ(session.conditions.at(std::string(msg::kRigCondition)), msg::RigLayout(sortie.rig_message));
   EXPECT_EQ(m.vertices().size(), sortie.frames.size());
   EXPECT_EQ(s.first.vertices_added, sortie.frames.size());
   EXPECT_GT(m.landmarks().size(), 100u);
@@ -318,7 +318,7 @@ TEST_F(MapUpdate, TheNightSortieIsARichSessionThatReobservesTheMap) {
   EXPECT_EQ(session->kind, map::SessionKind::kRich);
   const json decision = json::parse(session->decision);
   EXPECT_EQ(decision.at("kind"), "rich");
-  EXPECT_EQ(session->conditions.at(std::string(io::kRigCondition)), io::RigLayout(sortie.rig_message));
+  EXPECT_EQ(session->conditions.at(std::string(msg::kRigCondition)), msg::RigLayout(sortie.rig_message));
 
   // Existing landmarks seen again have observations of the new session (their Z_l holds it), and
   // they did not move: the adjustment holds the map fixed.

@@ -11,8 +11,8 @@
 #include <unordered_set>
 
 #include "perennial/common/error.h"
-#include "perennial/io/messages_sim.h"
 #include "perennial/io/recording.h"
+#include "perennial/msg/messages_sim.h"
 #include "perennial/sim/simulator.h"
 #include "perennial/testing/data.h"
 #include "perennial/testing/mcap_js.h"

@@ -6,17 +6,18 @@
 
 #include "perennial/common/error.h"
 #include "perennial/io/recording.h"
-#include "perennial/io/rig_conversion.h"
+#include "perennial/msg/rig_conversion.h"
 
 namespace perennial::io {
 
 std::optional<geometry::Rigid3d> Sortie::GroundTruthAt(int64_t stamp_ns) const {
   const auto& poses = ground_truth.poses;
-  const auto after = std::lower_bound(poses.begin(), poses.end(), stamp_ns,
-                                      [](const StampedPose& p, int64_t s) { return p.stamp_ns < s; });
+  const auto after = std::lower_bound(
+      poses.begin(), poses.end(), stamp_ns,
+      [](const eval::StampedPose& p, int64_t s) { return p.stamp_ns < s; });
   if (after != poses.end() && after->stamp_ns == stamp_ns) return after->world_from_body;
   if (after == poses.begin() || after == poses.end()) return std::nullopt;
-  const StampedPose& before = *(after - 1);
+  const eval::StampedPose& before = *(after - 1);
   const double t = static_cast<double>(stamp_ns - before.stamp_ns) /
                    static_cast<double>(after->stamp_ns - before.stamp_ns);
   return geometry::Interpolate(before.world_from_body, after->world_from_body, t);
@@ -52,7 +53,7 @@ Sortie ReadSortie(const std::filesystem::path& path, const FrameSlice& slice, co
   const auto rigs = ReadTopic<msg::RigDescription>(reader, topics::kRig);
   if (rigs.empty()) throw InputError(where + "no rig description on " + std::string(topics::kRig));
   out.rig_message = rigs.front();
-  out.rig = RigFromMessage(out.rig_message);
+  out.rig = msg::RigFromMessage(out.rig_message);
 
   std::vector<msg::PoseStamped> poses = ReadTopic<msg::PoseStamped>(reader, topics::kGroundTruthPose);
   std::sort(poses.begin(), poses.end(), [](const msg::PoseStamped& a, const msg::PoseStamped& b) {

@@ -7,8 +7,8 @@
 
 #include "perennial/common/error.h"
 #include "perennial/common/progress.h"
-#include "perennial/io/rig_conversion.h"
 #include "perennial/localization/prior.h"
+#include "perennial/msg/rig_conversion.h"
 
 namespace perennial::localization {
 
@@ -44,10 +44,10 @@ double Rms(double sum_sq, size_t n) {
 }  // namespace
 
 void CheckSortieRig(const map::Map& map, const io::Sortie& sortie) {
-  const std::string layout = io::RigLayout(sortie.rig_message);
+  const std::string layout = msg::RigLayout(sortie.rig_message);
   std::vector<std::string> recorded;
   for (const map::Session& session : map.sessions()) {
-    const auto it = session.conditions.find(std::string(io::kRigCondition));
+    const auto it = session.conditions.find(std::string(msg::kRigCondition));
     if (it == session.conditions.end()) continue;
     if (it->second == layout) return;
     if (std::find(recorded.begin(), recorded.end(), it->second) == recorded.end()) recorded.push_back(it->second);

@@ -13,9 +13,9 @@
 #include "perennial/common/error.h"
 #include "perennial/common/progress.h"
 #include "perennial/features/sortie_features.h"
-#include "perennial/io/rig_conversion.h"
 #include "perennial/io/sortie.h"
 #include "perennial/localization/prior.h"
+#include "perennial/msg/rig_conversion.h"
 #include "session_adjustment.h"
 
 namespace perennial::mapping {
@@ -80,7 +80,7 @@ const msg::CameraFeatures* FindCamera(const msg::FeatureFrame& frame, uint32_t c
 }
 
 void AddRigCondition(const io::Sortie& sortie, map::SessionInfo* info) {
-  info->conditions[std::string(io::kRigCondition)] = io::RigLayout(sortie.rig_message);
+  info->conditions[std::string(msg::kRigCondition)] = msg::RigLayout(sortie.rig_message);
 }
 
 // RMS of the vertex positions against the sortie's ground truth; NaN without it.

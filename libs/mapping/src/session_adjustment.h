@@ -4,10 +4,10 @@
 #include <vector>
 
 #include "perennial/geometry/camera_rig.h"
-#include "perennial/io/messages.h"
 #include "perennial/map/map.h"
 #include "perennial/map/map_store.h"
 #include "perennial/mapping/map_update.h"
+#include "perennial/msg/messages.h"
 
 namespace perennial::mapping {
 

@@ -10,7 +10,7 @@
 #include "perennial/common/error.h"
 #include "perennial/io/mcap_reader.h"
 #include "perennial/io/recording.h"
-#include "perennial/io/rig_conversion.h"
+#include "perennial/msg/rig_conversion.h"
 
 namespace perennial::mapping {
 

@@ -11,8 +11,8 @@
 
 #include "perennial/common/error.h"
 #include "perennial/common/progress.h"
-#include "perennial/io/messages_sim.h"
 #include "perennial/io/recording.h"
+#include "perennial/msg/messages_sim.h"
 #include "perennial/sim/random.h"
 
 namespace perennial::sim {

@@ -1,5 +1,5 @@
 #pragma once
-// Binds each domain message type (perennial::msg, libs/io) to the C struct idlc generates for it
+// Binds each domain message type (perennial::msg, libs/msg) to the C struct idlc generates for it
 // and to its topic descriptor. The conversions live in one file per IDL file
 // (libs/dds/src/convert_<file>.cc):
 //
@@ -15,10 +15,10 @@
 #include <memory>
 #include <vector>
 
-#include "perennial/io/messages.h"
 #include "perennial/msg/features.h"
 #include "perennial/msg/geometry.h"
 #include "perennial/msg/map.h"
+#include "perennial/msg/messages.h"
 #include "perennial/msg/rig.h"
 #include "perennial/msg/sensors.h"
 

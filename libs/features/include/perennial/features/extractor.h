@@ -25,7 +25,7 @@
 #include <string>
 #include <string_view>
 
-#include "perennial/io/messages.h"
+#include "perennial/msg/messages.h"
 
 namespace perennial::features {
 

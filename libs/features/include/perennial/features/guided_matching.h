@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "perennial/features/matching.h"
-#include "perennial/io/messages.h"
+#include "perennial/msg/messages.h"
 
 namespace perennial::features {
 

@@ -15,8 +15,8 @@
 #include "perennial/common/error.h"
 #include "perennial/io/mcap_reader.h"
 #include "perennial/io/mcap_writer.h"
-#include "perennial/io/messages.h"
-#include "perennial/io/messages_schema.h"
+#include "perennial/msg/messages.h"
+#include "perennial/msg/messages_schema.h"
 
 namespace perennial::io {
 
@@ -26,6 +26,8 @@ inline constexpr std::string_view kImu = "/imu";                        // Imu
 inline constexpr std::string_view kWheelOdometry = "/odometry/wheel";   // WheelOdometry
 inline constexpr std::string_view kFeatures = "/features";              // FeatureFrame
 inline constexpr std::string_view kGroundTruthPose = "/ground_truth/pose";  // PoseStamped, world_from_body
+// FeatureAssociations (messages_sim.h) of simulated sorties: the true landmark of each keypoint.
+inline constexpr std::string_view kGroundTruthAssociations = "/ground_truth/associations";
 // Image topic of one camera of the rig: "/camera/<name>/image".
 std::string CameraImage(std::string_view camera_name);
 }  // namespace topics
@@ -44,10 +46,12 @@ class RecordingWriter {
   // throw InputError and nothing is written.
   template <msg::Message T>
   void Write(std::string_view topic, const T& message, std::string_view qos = "stream") {
-    msg::Validate(message);
+    // Unqualified, so that argument-dependent lookup finds the overloads of message headers
+    // included after this one (a qualified msg::Validate sees only those declared above).
+    Validate(message);
     ChannelState& channel = Channel(topic, msg::SchemaFor<T>(), qos);
     writer_.Write(channel.id, channel.sequence++, message.header.stamp_ns, message.header.stamp_ns,
-                  msg::Encode(message));
+                  Encode(message));
   }
 
   // Finishes the file (summary, footer) and moves it into place; see McapWriter::Close.

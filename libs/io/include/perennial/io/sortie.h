@@ -11,10 +11,10 @@
 #include <optional>
 #include <vector>
 
+#include "perennial/eval/trajectory.h"
 #include "perennial/geometry/camera_rig.h"
 #include "perennial/io/frame_slice.h"
-#include "perennial/io/messages.h"
-#include "perennial/io/trajectory.h"
+#include "perennial/msg/messages.h"
 
 namespace perennial::io {
 
@@ -35,7 +35,7 @@ struct Sortie {
   std::vector<SortieFrame> frames;  // the slice's frames, in time order
   size_t frame_count = 0;           // all frames of the recording
   bool has_features = false;        // frames came from /features (else from images)
-  Trajectory ground_truth;          // /ground_truth/pose (world = map frame), possibly empty
+  eval::Trajectory ground_truth;    // /ground_truth/pose (world = map frame), possibly empty
   std::vector<msg::WheelOdometry> odometry;
 
   // The ground-truth body pose at `stamp_ns`: exact at a sample, interpolated between the two

@@ -13,10 +13,10 @@
 
 #include "perennial/features/guided_matching.h"
 #include "perennial/geometry/camera_rig.h"
-#include "perennial/io/messages.h"
 #include "perennial/localization/pose_solver.h"
 #include "perennial/localization/ranking.h"
 #include "perennial/map/map.h"
+#include "perennial/msg/messages.h"
 
 namespace perennial::localization {
 

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "perennial/geometry/rigid3d.h"
-#include "perennial/io/messages.h"
+#include "perennial/msg/messages.h"
 
 namespace perennial::localization {
 

@@ -21,8 +21,8 @@
 #include <string>
 #include <vector>
 
+#include "perennial/eval/trajectory.h"
 #include "perennial/io/sortie.h"
-#include "perennial/io/trajectory.h"
 #include "perennial/localization/localizer.h"
 #include "perennial/map/map.h"
 
@@ -68,7 +68,7 @@ struct SortieLocalization {
   std::optional<double> r_obs;
   std::optional<double> r_sel;
   double ms_per_iteration = 0.0;
-  io::Trajectory estimate;  // the localized poses (map frame)
+  eval::Trajectory estimate;  // the localized poses (map frame)
   // Landmark index -> in how many iterations it was an inlier, sorted by index: the marks of an
   // observation session, the re-observations of a rich one.
   std::vector<std::pair<uint32_t, uint32_t>> observed_counts;
@@ -79,7 +79,7 @@ struct SortieLocalization {
 };
 
 // Throws InputError naming both layouts when the map's rich sessions recorded their rig layout
-// (session condition io::kRigCondition) and none of them has the sortie's (io::RigLayout).
+// (session condition msg::kRigCondition) and none of them has the sortie's (msg::RigLayout).
 void CheckSortieRig(const map::Map& map, const io::Sortie& sortie);
 
 // Localizes every frame of `sortie` (its features must be present: features::ExtractSortieFeatures).

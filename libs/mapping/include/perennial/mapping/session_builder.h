@@ -18,10 +18,10 @@
 
 #include "perennial/features/matching.h"
 #include "perennial/geometry/camera_rig.h"
-#include "perennial/io/messages.h"
-#include "perennial/map/map_store.h"
 #include "perennial/io/sortie.h"
+#include "perennial/map/map_store.h"
 #include "perennial/mapping/triangulation.h"
+#include "perennial/msg/messages.h"
 
 namespace perennial::mapping {
 

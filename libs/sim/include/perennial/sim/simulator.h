@@ -24,7 +24,7 @@
 
 #include "perennial/geometry/camera_rig.h"
 #include "perennial/io/mcap.h"
-#include "perennial/io/messages.h"
+#include "perennial/msg/messages.h"
 #include "perennial/sim/appearance.h"
 #include "perennial/sim/scenario.h"
 #include "perennial/sim/world.h"
