@@ -7,9 +7,9 @@
 #include "commands.h"
 #include "perennial/common/error.h"
 #include "perennial/common/progress.h"
-#include "perennial/io/recording.h"
-#include "perennial/io/trajectory.h"
+#include "perennial/eval/trajectory.h"
 #include "perennial/features/sortie_features.h"
+#include "perennial/io/recording.h"
 #include "perennial/io/sortie.h"
 #include "perennial/localization/sortie_localizer.h"
 #include "perennial/map/map_store.h"
@@ -53,7 +53,7 @@ void Run(const LocalizeArgs& args) {
   const localization::SortieLocalization run = localization::LocalizeSortie(map, sortie, options);
 
   const nlohmann::json result = LocalizationJson(run);
-  if (!args.trajectory.empty()) io::WriteTumTrajectory(std::filesystem::path(args.trajectory), run.estimate);
+  if (!args.trajectory.empty()) eval::WriteTumTrajectory(std::filesystem::path(args.trajectory), run.estimate);
   if (!args.out.empty()) {
     nlohmann::json doc = result;
     doc["records"] = LocalizationRecords(run);

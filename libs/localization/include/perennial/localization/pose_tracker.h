@@ -35,7 +35,7 @@
 #include "perennial/features/guided_matching.h"
 #include "perennial/features/matching.h"
 #include "perennial/geometry/camera_rig.h"
-#include "perennial/io/messages.h"
+#include "perennial/msg/messages.h"
 #include "perennial/localization/landmark_selector.h"
 #include "perennial/localization/pose_solver.h"
 #include "perennial/localization/prior.h"

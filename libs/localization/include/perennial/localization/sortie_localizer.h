@@ -18,8 +18,8 @@
 #include <string>
 #include <vector>
 
+#include "perennial/eval/trajectory.h"
 #include "perennial/io/sortie.h"
-#include "perennial/io/trajectory.h"
 #include "perennial/localization/landmark_selector.h"
 #include "perennial/localization/pose_tracker.h"
 #include "perennial/map/map.h"
@@ -59,7 +59,7 @@ struct SortieLocalization {
   std::optional<double> r_obs;
   std::optional<double> r_sel;
   double ms_per_iteration = 0.0;
-  io::Trajectory estimate;  // the localized poses (map frame)
+  eval::Trajectory estimate;  // the localized poses (map frame)
   // Landmark -> in how many iterations it was an inlier, sorted by id: the marks of an
   // observation session, the re-observations of a rich one.
   std::vector<std::pair<map::LandmarkId, uint32_t>> observed_counts;
@@ -74,7 +74,7 @@ struct SortieLocalization {
 SortieLocalization SummarizeIterations(std::vector<SortieIteration> iterations);
 
 // Throws InputError naming both layouts when the map's rich sessions recorded their rig layout
-// (session condition io::kRigCondition) and none of them has the sortie's (io::RigLayout).
+// (session condition msg::kRigCondition) and none of them has the sortie's (msg::RigLayout).
 void CheckSortieRig(const map::Map& map, const io::Sortie& sortie);
 
 // Localizes every frame of `sortie` (its features must be present: features::ExtractSortieFeatures).
