@@ -8,6 +8,7 @@
 # (the schema text drops every line that starts with '#').
 set(PERENNIAL_IDL_FILES
   ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/geometry.idl
+  ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/chunk.idl
   ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/sensors.idl
   ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/rig.idl
   ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/features.idl

@@ -10,6 +10,7 @@
 #include <random>
 #include <vector>
 
+#include "message_checks.h"
 #include "perennial/common/error.h"
 #include "perennial/msg/cdr.h"
 #include "perennial/msg/messages_testing.h"
@@ -17,18 +18,11 @@
 namespace perennial::msg {
 namespace {
 
-using Bytes = std::vector<std::uint8_t>;
 using ::testing::HasSubstr;
 namespace ex = ::perennial::msg::testing;
-
-template <typename T>
-void ExpectRoundTrip(const T& message) {
-  const Bytes bytes = Encode(message);
-  ASSERT_EQ(bytes.size() % 4, 0u);
-  const T decoded = Decode<T>(bytes);
-  EXPECT_TRUE(decoded == message) << MessageTraits<T>::kTypeName;
-  EXPECT_EQ(Encode(decoded), bytes);
-}
+using ex::Bytes;
+using ex::ExpectEveryTruncationRejected;
+using ex::ExpectRoundTrip;
 
 TEST(Messages, RoundTripEveryType) {
   ExpectRoundTrip(ex::ExamplePoseStamped());
@@ -96,16 +90,6 @@ TEST(Messages, ImuGoldenLayoutAlignsDoublesToEight) {
     expected.insert(expected.end(), raw, raw + 8);
   }
   EXPECT_EQ(Encode(m), expected);
-}
-
-template <typename T>
-void ExpectEveryTruncationRejected(const T& message) {
-  const Bytes bytes = Encode(message);
-  for (std::size_t length = 0; length < bytes.size(); ++length) {
-    const std::span<const std::uint8_t> prefix(bytes.data(), length);
-    EXPECT_THROW(Decode<T>(prefix), InputError)
-        << MessageTraits<T>::kTypeName << " truncated to " << length << " of " << bytes.size();
-  }
 }
 
 TEST(Messages, EveryTruncatedPrefixIsRejected) {

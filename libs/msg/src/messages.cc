@@ -4,59 +4,14 @@
 #include <set>
 #include <string>
 
+#include "codec.h"
 #include "perennial/common/error.h"
-#include "perennial/msg/cdr.h"
 
 namespace perennial::msg {
 namespace {
 
-
-[[noreturn]] void Reject(std::string_view where, const std::string& why) {
-  throw InputError(std::string(where) + ": " + why);
-}
-
-void RequireFinite(double value, std::string_view where, std::string_view field) {
-  if (!std::isfinite(value)) {
-    Reject(where, std::string(field) + " is not finite (" + std::to_string(value) + ")");
-  }
-}
-
-void RequireFinite(const Eigen::Vector3d& v, std::string_view where, std::string_view field) {
-  if (!v.allFinite()) Reject(where, std::string(field) + " has a component that is not finite");
-}
-
-void RequireNotEmpty(const std::string& value, std::string_view where, std::string_view field) {
-  if (value.empty()) Reject(where, std::string(field) + " is empty");
-}
-
 // ---- per-struct CDR, in IDL member order ----
 // Nested structs have no header of their own; the readers fill a default-constructed value.
-
-void Put(CdrWriter& w, const Header& h) {
-  w.Write<std::int64_t>(h.stamp_ns);
-  w.WriteString(h.frame_id);
-}
-void Get(CdrReader& r, Header* h) {
-  h->stamp_ns = r.Read<std::int64_t>("Header.stamp_ns");
-  h->frame_id = r.ReadString("Header.frame_id");
-}
-
-void Put(CdrWriter& w, const Eigen::Vector3d& v) {
-  w.WriteArray(std::span<const double>(v.data(), 3));
-}
-void Get(CdrReader& r, Eigen::Vector3d* v, std::string_view field) {
-  r.ReadArray(std::span<double>(v->data(), 3), field);
-}
-
-void Put(CdrWriter& w, const Pose& p) {
-  Put(w, p.position);
-  // Eigen stores quaternion coefficients as (x, y, z, w), the IDL order.
-  w.WriteArray(std::span<const double>(p.orientation.coeffs().data(), 4));
-}
-void Get(CdrReader& r, Pose* p) {
-  Get(r, &p->position, "Pose.position");
-  r.ReadArray(std::span<double>(p->orientation.coeffs().data(), 4), "Pose.orientation");
-}
 
 void Put(CdrWriter& w, const CameraDescription& c) {
   w.WriteString(c.name);
@@ -158,7 +113,7 @@ void Put(CdrWriter& w, const WheelOdometry& m) {
   Put(w, m.previous_from_current);
   Put(w, m.linear_velocity);
   Put(w, m.angular_velocity);
-  w.WriteArray(std::span<const double>(m.covariance.data(), 36));
+  Put(w, m.covariance);
 }
 void Get(CdrReader& r, WheelOdometry* m) {
   Get(r, &m->header);
@@ -167,7 +122,7 @@ void Get(CdrReader& r, WheelOdometry* m) {
   Get(r, &m->previous_from_current);
   Get(r, &m->linear_velocity, "WheelOdometry.linear_velocity");
   Get(r, &m->angular_velocity, "WheelOdometry.angular_velocity");
-  r.ReadArray(std::span<double>(m->covariance.data(), 36), "WheelOdometry.covariance");
+  Get(r, &m->covariance, "WheelOdometry.covariance");
 }
 
 void Put(CdrWriter& w, const RigDescription& m) {
@@ -223,12 +178,11 @@ void Get(CdrReader& r, MapVersion* m) {
   m->change = r.ReadString("MapVersion.change");
 }
 
-template <typename T>
-std::vector<std::uint8_t> EncodeValidated(const T& message, std::size_t reserve) {
-  Validate(message);
-  CdrWriter w(reserve);
-  Put(w, message);
-  return w.Finish();
+// A capacity hint for FeatureFrame's encoding.
+std::size_t FeatureFrameBytes(const FeatureFrame& m) {
+  std::size_t bytes = 64;
+  for (const CameraFeatures& c : m.cameras) bytes += 64 + c.count() * (20 + c.descriptor_bytes);
+  return bytes;
 }
 
 }  // namespace
@@ -294,20 +248,7 @@ void Validate(const WheelOdometry& m) {
   Validate(m.previous_from_current, "WheelOdometry.previous_from_current");
   RequireFinite(m.linear_velocity, kWhere, "linear_velocity");
   RequireFinite(m.angular_velocity, kWhere, "angular_velocity");
-  if (!m.covariance.allFinite()) Reject(kWhere, "covariance has an entry that is not finite");
-  const double scale = m.covariance.diagonal().cwiseAbs().maxCoeff();
-  for (int i = 0; i < 6; ++i) {
-    if (m.covariance(i, i) < 0.0) {
-      Reject(kWhere, "covariance diagonal entry " + std::to_string(i) + " is negative");
-    }
-    for (int j = i + 1; j < 6; ++j) {
-      // J P J^T computed in double is symmetric up to a few ulps of the largest variance.
-      if (std::abs(m.covariance(i, j) - m.covariance(j, i)) > 1e-9 * scale) {
-        Reject(kWhere, "covariance is not symmetric at (" + std::to_string(i) + ", " +
-                           std::to_string(j) + ")");
-      }
-    }
-  }
+  RequireCovariance(m.covariance, kWhere, "covariance");
 }
 
 std::string_view CameraModelName(CameraModel model) {
@@ -414,44 +355,14 @@ void Validate(const MapVersion& m) { RequireNotEmpty(m.map_id, "MapVersion", "ma
 
 // ---- CDR ----
 
-std::vector<std::uint8_t> Encode(const PoseStamped& m) { return EncodeValidated(m, 128); }
-std::vector<std::uint8_t> Encode(const Image& m) {
-  return EncodeValidated(m, 96 + m.data.size() + m.camera.size() + m.header.frame_id.size());
-}
-std::vector<std::uint8_t> Encode(const Imu& m) { return EncodeValidated(m, 128); }
-std::vector<std::uint8_t> Encode(const WheelOdometry& m) { return EncodeValidated(m, 448); }
-std::vector<std::uint8_t> Encode(const CameraDescription& m) { return EncodeValidated(m, 192); }
-std::vector<std::uint8_t> Encode(const RigDescription& m) {
-  return EncodeValidated(m, 64 + 192 * m.cameras.size());
-}
-std::vector<std::uint8_t> Encode(const CameraFeatures& m) {
-  return EncodeValidated(m, 64 + m.count() * (20 + m.descriptor_bytes));
-}
-std::vector<std::uint8_t> Encode(const FeatureFrame& m) {
-  std::size_t reserve = 64;
-  for (const CameraFeatures& c : m.cameras) reserve += 64 + c.count() * (20 + c.descriptor_bytes);
-  return EncodeValidated(m, reserve);
-}
-std::vector<std::uint8_t> Encode(const MapVersion& m) { return EncodeValidated(m, 128); }
-
-template <Message T>
-T Decode(std::span<const std::uint8_t> bytes) {
-  CdrReader r(bytes);
-  T message;
-  Get(r, &message);
-  r.ExpectEnd(MessageTraits<T>::kTypeName);
-  Validate(message);
-  return message;
-}
-
-template PoseStamped Decode<PoseStamped>(std::span<const std::uint8_t>);
-template Image Decode<Image>(std::span<const std::uint8_t>);
-template Imu Decode<Imu>(std::span<const std::uint8_t>);
-template WheelOdometry Decode<WheelOdometry>(std::span<const std::uint8_t>);
-template CameraDescription Decode<CameraDescription>(std::span<const std::uint8_t>);
-template RigDescription Decode<RigDescription>(std::span<const std::uint8_t>);
-template CameraFeatures Decode<CameraFeatures>(std::span<const std::uint8_t>);
-template FeatureFrame Decode<FeatureFrame>(std::span<const std::uint8_t>);
-template MapVersion Decode<MapVersion>(std::span<const std::uint8_t>);
+PERENNIAL_MSG_DEFINE_CODEC(PoseStamped, 128)
+PERENNIAL_MSG_DEFINE_CODEC(Image, 96 + m.data.size() + m.camera.size() + m.header.frame_id.size())
+PERENNIAL_MSG_DEFINE_CODEC(Imu, 128)
+PERENNIAL_MSG_DEFINE_CODEC(WheelOdometry, 448)
+PERENNIAL_MSG_DEFINE_CODEC(CameraDescription, 192)
+PERENNIAL_MSG_DEFINE_CODEC(RigDescription, 64 + 192 * m.cameras.size())
+PERENNIAL_MSG_DEFINE_CODEC(CameraFeatures, 64 + m.count() * (20 + m.descriptor_bytes))
+PERENNIAL_MSG_DEFINE_CODEC(FeatureFrame, FeatureFrameBytes(m))
+PERENNIAL_MSG_DEFINE_CODEC(MapVersion, 128)
 
 }  // namespace perennial::msg

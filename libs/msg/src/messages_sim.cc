@@ -3,12 +3,11 @@
 #include <set>
 #include <string>
 
+#include "codec.h"
 #include "perennial/common/error.h"
-#include "perennial/msg/cdr.h"
 
 namespace perennial::msg {
 namespace {
-
 
 void Put(CdrWriter& w, const CameraAssociations& m) {
   w.Write<std::uint32_t>(m.camera_index);
@@ -20,16 +19,14 @@ void Get(CdrReader& r, CameraAssociations* m) {
 }
 
 void Put(CdrWriter& w, const FeatureAssociations& m) {
-  w.Write<std::int64_t>(m.header.stamp_ns);
-  w.WriteString(m.header.frame_id);
+  Put(w, m.header);
   w.WriteString(m.vehicle_id);
   w.Write<std::uint64_t>(m.frame_index);
   w.WriteSequenceLength(m.cameras.size());
   for (const CameraAssociations& c : m.cameras) Put(w, c);
 }
 void Get(CdrReader& r, FeatureAssociations* m) {
-  m->header.stamp_ns = r.Read<std::int64_t>("Header.stamp_ns");
-  m->header.frame_id = r.ReadString("Header.frame_id");
+  Get(r, &m->header);
   m->vehicle_id = r.ReadString("FeatureAssociations.vehicle_id");
   m->frame_index = r.Read<std::uint64_t>("FeatureAssociations.frame_index");
   // Smallest camera: index + one sequence length = 8 bytes.
@@ -38,14 +35,11 @@ void Get(CdrReader& r, FeatureAssociations* m) {
   for (CameraAssociations& c : m->cameras) Get(r, &c);
 }
 
-template <typename T>
-T DecodeValidated(std::span<const std::uint8_t> bytes) {
-  CdrReader r(bytes);
-  T message;
-  Get(r, &message);
-  r.ExpectEnd(MessageTraits<T>::kTypeName);
-  Validate(message);
-  return message;
+// A capacity hint for FeatureAssociations' encoding.
+std::size_t FeatureAssociationsBytes(const FeatureAssociations& m) {
+  std::size_t bytes = 64 + m.vehicle_id.size() + m.header.frame_id.size();
+  for (const CameraAssociations& c : m.cameras) bytes += 16 + 8 * c.count();
+  return bytes;
 }
 
 }  // namespace
@@ -61,7 +55,7 @@ void Validate(const CameraAssociations& m) {
 }
 
 void Validate(const FeatureAssociations& m) {
-  if (m.vehicle_id.empty()) throw InputError("FeatureAssociations: vehicle_id is empty");
+  RequireNotEmpty(m.vehicle_id, "FeatureAssociations", "vehicle_id");
   std::set<std::uint32_t> indices;
   for (const CameraAssociations& c : m.cameras) {
     Validate(c);
@@ -72,30 +66,8 @@ void Validate(const FeatureAssociations& m) {
   }
 }
 
-std::vector<std::uint8_t> Encode(const CameraAssociations& m) {
-  Validate(m);
-  CdrWriter w(16 + 8 * m.count());
-  Put(w, m);
-  return w.Finish();
-}
-
-std::vector<std::uint8_t> Encode(const FeatureAssociations& m) {
-  Validate(m);
-  std::size_t reserve = 64 + m.vehicle_id.size() + m.header.frame_id.size();
-  for (const CameraAssociations& c : m.cameras) reserve += 16 + 8 * c.count();
-  CdrWriter w(reserve);
-  Put(w, m);
-  return w.Finish();
-}
-
-template <>
-CameraAssociations Decode<CameraAssociations>(std::span<const std::uint8_t> bytes) {
-  return DecodeValidated<CameraAssociations>(bytes);
-}
-template <>
-FeatureAssociations Decode<FeatureAssociations>(std::span<const std::uint8_t> bytes) {
-  return DecodeValidated<FeatureAssociations>(bytes);
-}
+PERENNIAL_MSG_DEFINE_CODEC(CameraAssociations, 16 + 8 * m.count())
+PERENNIAL_MSG_DEFINE_CODEC(FeatureAssociations, FeatureAssociationsBytes(m))
 
 void CheckParallel(const FeatureFrame& frame, const FeatureAssociations& associations) {
   const std::string where = "FeatureAssociations of frame " + std::to_string(frame.frame_index);

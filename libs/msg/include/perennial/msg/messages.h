@@ -8,6 +8,10 @@
 // at fault. Encode() validates before encoding (nothing malformed goes out); Decode<T>() rejects
 // truncated or malformed bytes and messages that decode but do not validate (NaN poses, image
 // sizes that do not add up, ...). Neither ever reads or writes out of bounds.
+//
+// This header holds the recorded types (sensors, rig, features, the map version); the mesh's
+// traffic is in messages_localization.h, messages_map.h, messages_upload.h and
+// messages_service.h, the simulator's ground truth in messages_sim.h.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
@@ -16,6 +20,8 @@
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include "perennial/msg/message_traits.h"
 
 namespace perennial::msg {
 
@@ -78,10 +84,15 @@ struct Imu {
   friend bool operator==(const Imu&, const Imu&) = default;
 };
 
+// The covariance of a pose or a pose increment: 6x6, row-major as on the wire, ordered
+// (x, y, z, rotation x, y, z) with rotations as a tangent-space vector (m^2, rad^2); valid when
+// finite and symmetric with a non-negative diagonal.
+using PoseCovariance = Eigen::Matrix<double, 6, 6, Eigen::RowMajor>;
+
 // Motion between start_stamp_ns and header.stamp_ns (start <= end). covariance is that of the
-// increment, ordered (x, y, z, rotation x, y, z), symmetric with a non-negative diagonal.
+// increment.
 struct WheelOdometry {
-  using Covariance = Eigen::Matrix<double, 6, 6, Eigen::RowMajor>;
+  using Covariance = PoseCovariance;
   Header header;
   std::string vehicle_id;
   std::int64_t start_stamp_ns = 0;
@@ -169,31 +180,15 @@ struct MapVersion {
 
 // ---- names, validation and CDR ------------------------------------------------------------
 
-// Binds a message type to its IDL name and file (the MCAP schema name and source).
-template <typename T>
-struct MessageTraits;
-
-#define PERENNIAL_MSG_TRAITS(Type, file)                                    \
-  template <>                                                               \
-  struct MessageTraits<Type> {                                              \
-    static constexpr std::string_view kTypeName = "perennial::msg::" #Type; \
-    static constexpr std::string_view kIdlFile = file;                      \
-  }
-PERENNIAL_MSG_TRAITS(PoseStamped, "perennial/msg/geometry.idl");
-PERENNIAL_MSG_TRAITS(Image, "perennial/msg/sensors.idl");
-PERENNIAL_MSG_TRAITS(Imu, "perennial/msg/sensors.idl");
-PERENNIAL_MSG_TRAITS(WheelOdometry, "perennial/msg/sensors.idl");
-PERENNIAL_MSG_TRAITS(CameraDescription, "perennial/msg/rig.idl");
-PERENNIAL_MSG_TRAITS(RigDescription, "perennial/msg/rig.idl");
-PERENNIAL_MSG_TRAITS(CameraFeatures, "perennial/msg/features.idl");
-PERENNIAL_MSG_TRAITS(FeatureFrame, "perennial/msg/features.idl");
-PERENNIAL_MSG_TRAITS(MapVersion, "perennial/msg/map.idl");
-#undef PERENNIAL_MSG_TRAITS
-
-template <typename T>
-concept Message = requires {
-  MessageTraits<T>::kTypeName;
-};
+PERENNIAL_MSG_MESSAGE(PoseStamped, "perennial/msg/geometry.idl");
+PERENNIAL_MSG_MESSAGE(Image, "perennial/msg/sensors.idl");
+PERENNIAL_MSG_MESSAGE(Imu, "perennial/msg/sensors.idl");
+PERENNIAL_MSG_MESSAGE(WheelOdometry, "perennial/msg/sensors.idl");
+PERENNIAL_MSG_MESSAGE(CameraDescription, "perennial/msg/rig.idl");
+PERENNIAL_MSG_MESSAGE(RigDescription, "perennial/msg/rig.idl");
+PERENNIAL_MSG_MESSAGE(CameraFeatures, "perennial/msg/features.idl");
+PERENNIAL_MSG_MESSAGE(FeatureFrame, "perennial/msg/features.idl");
+PERENNIAL_MSG_MESSAGE(MapVersion, "perennial/msg/map.idl");
 
 // Throw InputError("<Type>: <field> ...") when the message breaks its contract above.
 void Validate(const Pose& pose, std::string_view where = "Pose");
@@ -216,9 +211,5 @@ std::vector<std::uint8_t> Encode(const RigDescription& message);
 std::vector<std::uint8_t> Encode(const CameraFeatures& message);
 std::vector<std::uint8_t> Encode(const FeatureFrame& message);
 std::vector<std::uint8_t> Encode(const MapVersion& message);
-
-// Decode<Image>(bytes) etc.; defined for every Message type.
-template <Message T>
-T Decode(std::span<const std::uint8_t> bytes);
 
 }  // namespace perennial::msg

@@ -31,26 +31,13 @@ struct FeatureAssociations {
   friend bool operator==(const FeatureAssociations&, const FeatureAssociations&) = default;
 };
 
-template <>
-struct MessageTraits<CameraAssociations> {
-  static constexpr std::string_view kTypeName = "perennial::msg::CameraAssociations";
-  static constexpr std::string_view kIdlFile = "perennial/msg/sim.idl";
-};
-template <>
-struct MessageTraits<FeatureAssociations> {
-  static constexpr std::string_view kTypeName = "perennial::msg::FeatureAssociations";
-  static constexpr std::string_view kIdlFile = "perennial/msg/sim.idl";
-};
+PERENNIAL_MSG_MESSAGE(CameraAssociations, "perennial/msg/sim.idl");
+PERENNIAL_MSG_MESSAGE(FeatureAssociations, "perennial/msg/sim.idl");
 
 void Validate(const CameraAssociations& message);
 void Validate(const FeatureAssociations& message);
 std::vector<std::uint8_t> Encode(const CameraAssociations& message);
 std::vector<std::uint8_t> Encode(const FeatureAssociations& message);
-
-template <>
-CameraAssociations Decode<CameraAssociations>(std::span<const std::uint8_t> bytes);
-template <>
-FeatureAssociations Decode<FeatureAssociations>(std::span<const std::uint8_t> bytes);
 
 // Throws InputError when `associations` does not describe `frame` keypoint for keypoint (vehicle,
 // frame index, stamp, cameras and counts must agree).

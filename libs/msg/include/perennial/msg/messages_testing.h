@@ -5,7 +5,9 @@
 #include <cstdint>
 #include <string>
 #include <utility>
+#include <vector>
 
+#include "perennial/msg/chunking.h"
 #include "perennial/msg/messages.h"
 
 namespace perennial::msg::testing {
@@ -130,6 +132,21 @@ inline PoseStamped ExamplePoseStamped() {
   m.child_frame_id = "body";
   m.pose = ExamplePose(0.7);
   return m;
+}
+
+// `bytes` bytes of a deterministic pattern (a stand-in for a sortie or a Protobuf encoding).
+inline std::vector<std::uint8_t> ExampleBuffer(std::size_t bytes) {
+  std::vector<std::uint8_t> buffer(bytes);
+  for (std::size_t i = 0; i < bytes; ++i) {
+    buffer[i] = static_cast<std::uint8_t>((i * 131) ^ (i >> 8));
+  }
+  return buffer;
+}
+
+// Chunk `index` of ExampleBuffer(total_bytes) cut into chunks of chunk_bytes.
+inline Chunk ExampleChunk(std::size_t total_bytes, std::size_t chunk_bytes, std::uint32_t index) {
+  const std::vector<std::uint8_t> buffer = ExampleBuffer(total_bytes);
+  return ChunkSplitter(buffer, chunk_bytes).chunk(index);
 }
 
 }  // namespace perennial::msg::testing
