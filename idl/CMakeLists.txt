@@ -13,7 +13,10 @@ set(PERENNIAL_IDL_FILES
   ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/rig.idl
   ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/features.idl
   ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/map.idl
-  ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/sim.idl)
+  ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/sim.idl
+  ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/localization.idl
+  ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/upload.idl
+  ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/service.idl)
 set_property(GLOBAL PROPERTY PERENNIAL_IDL_FILES ${PERENNIAL_IDL_FILES})
 set_property(GLOBAL PROPERTY PERENNIAL_IDL_BASE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 

@@ -1,5 +1,4 @@
 #include "perennial/msg/messages_schema.h"
-#include "perennial/msg/messages_sim.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -11,6 +10,11 @@
 #include <string>
 
 #include "perennial/common/error.h"
+#include "perennial/msg/messages_localization.h"
+#include "perennial/msg/messages_map.h"
+#include "perennial/msg/messages_service.h"
+#include "perennial/msg/messages_sim.h"
+#include "perennial/msg/messages_upload.h"
 #include "perennial/testing/data.h"
 
 namespace perennial::msg {
@@ -66,9 +70,16 @@ TEST(MessageSchema, EverySchemaCompilesWithIdlcOnItsOwn) {
   if (std::system("command -v idlc > /dev/null 2>&1") != 0) GTEST_SKIP() << "idlc not on PATH";
   const std::filesystem::path dir = perennial::testing::TempDir("schema_idlc");
   const MessageSchema schemas[] = {
-      SchemaFor<PoseStamped>(),   SchemaFor<Image>(),          SchemaFor<Imu>(),
-      SchemaFor<WheelOdometry>(), SchemaFor<RigDescription>(), SchemaFor<FeatureFrame>(),
-      SchemaFor<MapVersion>(),    SchemaFor<FeatureAssociations>()};
+      SchemaFor<PoseStamped>(),         SchemaFor<Image>(),
+      SchemaFor<Imu>(),                 SchemaFor<WheelOdometry>(),
+      SchemaFor<RigDescription>(),      SchemaFor<FeatureFrame>(),
+      SchemaFor<MapVersion>(),          SchemaFor<FeatureAssociations>(),
+      SchemaFor<LocalizationRequest>(), SchemaFor<LandmarkSelection>(),
+      SchemaFor<PoseEstimate>(),        SchemaFor<SortieChunk>(),
+      SchemaFor<UploadStatus>(),        SchemaFor<CommitRequest>(),
+      SchemaFor<CommitResult>(),        SchemaFor<MapRequest>(),
+      SchemaFor<MapChunk>(),            SchemaFor<SummarizeRequest>(),
+      SchemaFor<SummarizeResult>(),     SchemaFor<ServiceStatus>()};
   for (const MessageSchema& schema : schemas) {
     const std::string stem = schema.name.substr(schema.name.rfind(':') + 1);
     const std::filesystem::path file = dir / (stem + ".idl");

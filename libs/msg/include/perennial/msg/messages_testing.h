@@ -3,12 +3,17 @@
 // differs from its default, so a codec that drops or swaps a member fails a round trip.
 // Header-only; nothing in the libraries uses it.
 #include <cstdint>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "perennial/msg/chunking.h"
 #include "perennial/msg/messages.h"
+#include "perennial/msg/messages_localization.h"
+#include "perennial/msg/messages_map.h"
+#include "perennial/msg/messages_service.h"
+#include "perennial/msg/messages_upload.h"
 
 namespace perennial::msg::testing {
 
@@ -134,6 +139,90 @@ inline PoseStamped ExamplePoseStamped() {
   return m;
 }
 
+// ---- the mesh's types ----
+
+// A row-major covariance with distinct, symmetric entries.
+inline PoseCovariance ExampleCovariance(double scale) {
+  PoseCovariance c;
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j < 6; ++j) c(i, j) = i == j ? scale * (i + 1) : scale * 1e-2 * (i + j);
+  }
+  return c;
+}
+
+// `count` landmarks with ids first_id, first_id + 3, ... and 64-byte descriptors.
+inline LandmarkSet ExampleLandmarkSet(std::size_t count, std::int64_t first_id = 1000) {
+  LandmarkSet s;
+  s.descriptor_bytes = 64;
+  std::vector<std::uint8_t> descriptor(s.descriptor_bytes);
+  for (std::size_t i = 0; i < count; ++i) {
+    for (std::size_t b = 0; b < descriptor.size(); ++b) {
+      descriptor[b] = static_cast<std::uint8_t>(i * 13 + b * 5 + 1);
+    }
+    const double t = static_cast<double>(i);
+    s.Add(first_id + 3 * static_cast<std::int64_t>(i), Eigen::Vector3d(0.5 * t, -2.0 + t, 1.25),
+          descriptor);
+  }
+  return s;
+}
+
+inline LocalizationRequest ExampleLocalizationRequest(std::uint64_t request_id = 7) {
+  LocalizationRequest m;
+  m.header = ExampleHeader(1'403'715'273'262'142'976, "map");
+  m.vehicle_id = "vehicle-7";
+  m.frame_index = 41;
+  m.request_id = request_id;
+  m.purpose = RequestPurpose::kTrack;
+  m.has_prior = true;
+  m.prior_map_from_body = ExamplePose(0.2);
+  m.prior_covariance = ExampleCovariance(1e-3);
+  m.with_reference = true;
+  m.feedback_request_id = request_id - 1;
+  m.feedback_map_version = 3;
+  m.observed_landmarks = {1000, 1003, 1012, 1021};
+  return m;
+}
+
+// A TRACK selection of `selected` landmarks out of `candidates` (>= selected), with the
+// reference when `with_reference`.
+inline LandmarkSelection ExampleLandmarkSelection(std::size_t selected, std::size_t candidates,
+                                                  bool with_reference = false) {
+  LandmarkSelection m;
+  m.header = ExampleHeader(1'403'715'273'262'142'976, "map");
+  m.vehicle_id = "vehicle-7";
+  m.request_id = 7;
+  m.map_version = 3;
+  m.purpose = RequestPurpose::kTrack;
+  m.candidate_count = static_cast<std::uint32_t>(candidates);
+  m.exploration_count = static_cast<std::uint32_t>(selected / 10);
+  m.landmarks = ExampleLandmarkSet(selected);
+  if (with_reference) m.reference = ExampleLandmarkSet(candidates);
+  return m;
+}
+
+inline PoseEstimate ExamplePoseEstimate() {
+  PoseEstimate m;
+  m.header = ExampleHeader(1'403'715'273'262'142'976, "map");
+  m.vehicle_id = "vehicle-7";
+  m.frame_index = 41;
+  m.request_id = 7;
+  m.map_version = 3;
+  m.localized = true;
+  m.relocalization = false;
+  m.prior_map_from_body = ExamplePose(0.2);
+  m.map_from_body = ExamplePose(0.21);
+  m.covariance = ExampleCovariance(1e-4);
+  m.candidate_count = 20'000;
+  m.selected_count = 1800;
+  m.match_count = 950;
+  m.inlier_count = 610;
+  m.has_reference = true;
+  m.reference_inlier_count = 2400;
+  m.observed_landmarks = {1000, 1003, 1006, 1015};
+  m.solve_seconds = 0.0042;
+  return m;
+}
+
 // `bytes` bytes of a deterministic pattern (a stand-in for a sortie or a Protobuf encoding).
 inline std::vector<std::uint8_t> ExampleBuffer(std::size_t bytes) {
   std::vector<std::uint8_t> buffer(bytes);
@@ -147,6 +236,115 @@ inline std::vector<std::uint8_t> ExampleBuffer(std::size_t bytes) {
 inline Chunk ExampleChunk(std::size_t total_bytes, std::size_t chunk_bytes, std::uint32_t index) {
   const std::vector<std::uint8_t> buffer = ExampleBuffer(total_bytes);
   return ChunkSplitter(buffer, chunk_bytes).chunk(index);
+}
+
+inline SortieChunk ExampleSortieChunk(std::uint32_t index = 1, std::size_t chunk_bytes = 1000) {
+  SortieChunk m;
+  m.header = ExampleHeader(1'700'000'000'000'000'000, "");
+  m.upload_id = "vehicle-7/sortie_03";
+  m.vehicle_id = "vehicle-7";
+  m.sortie_name = "sortie_03.mcap";
+  m.chunk = ExampleChunk(2500, chunk_bytes, index);
+  return m;
+}
+
+inline UploadStatus ExampleUploadStatus() {
+  UploadStatus m;
+  m.header = ExampleHeader(1'700'000'000'500'000'000, "");
+  m.upload_id = "vehicle-7/sortie_03";
+  m.vehicle_id = "vehicle-7";
+  m.state = UploadState::kReceiving;
+  m.chunk_count = 10;
+  m.chunks_received = 7;
+  m.missing = {2, 5, 9};
+  return m;
+}
+
+inline CommitRequest ExampleCommitRequest(std::uint32_t index = 0) {
+  CommitRequest m;
+  m.header = ExampleHeader(1'700'000'001'000'000'000, "");
+  m.commit_id = "ingest-1/12";
+  m.sender = "ingest-1";
+  m.map_id = "city";
+  m.base_version = 11;
+  m.kind = CommitKind::kRichSession;
+  m.payload = ExampleChunk(3000, 1024, index);
+  return m;
+}
+
+inline CommitResult ExampleCommitResult(bool accepted = true) {
+  CommitResult m;
+  m.header = ExampleHeader(1'700'000'002'000'000'000, "");
+  m.commit_id = "ingest-1/12";
+  m.accepted = accepted;
+  m.stale = !accepted;
+  m.map_version = accepted ? 12 : 13;
+  if (!accepted) m.reason = "computed on version 11, the map is at 13";
+  return m;
+}
+
+inline MapRequest ExampleMapRequest() {
+  MapRequest m;
+  m.header = ExampleHeader(1'700'000'003'000'000'000, "");
+  m.requester = "landmark-selector-2";
+  m.map_id = "city";
+  m.have_version = 9;
+  return m;
+}
+
+inline MapChunk ExampleMapChunk(bool delta = true) {
+  MapChunk m;
+  m.header = ExampleHeader(1'700'000'004'000'000'000, "");
+  m.requester = "landmark-selector-2";
+  m.map_id = "city";
+  m.version = 12;
+  m.base_version = delta ? 9 : 0;
+  m.delta = delta;
+  m.data = ExampleChunk(700, 256, 2);
+  return m;
+}
+
+inline SummarizeRequest ExampleSummarizeRequest() {
+  SummarizeRequest m;
+  m.header = ExampleHeader(1'700'000'005'000'000'000, "");
+  m.request_id = "ingest-1/summarize/4";
+  m.map_id = "city";
+  m.map_version = 12;
+  m.budget = 75'000;
+  m.solver = SummarizationSolver::kIpopt;
+  m.time_limit_s = 60.0;
+  return m;
+}
+
+inline SummarizeResult ExampleSummarizeResult(bool ok = true) {
+  SummarizeResult m;
+  m.header = ExampleHeader(1'700'000'006'000'000'000, "");
+  m.request_id = "ingest-1/summarize/4";
+  m.ok = ok;
+  m.map_version = ok ? 13 : 12;
+  if (ok) {
+    m.result_json = R"({"kept":75000,"removed":12000,"status":"optimal"})";
+  } else {
+    m.error = "map version 12 is no longer current";
+  }
+  return m;
+}
+
+inline ServiceStatus ExampleServiceStatus(std::string name = "landmark-selector-2") {
+  ServiceStatus m;
+  m.header = ExampleHeader(1'700'000'007'000'000'000, "");
+  m.name = std::move(name);
+  m.service = "landmark-selector";
+  m.host = "cloud-1";
+  m.pid = 4242;
+  m.state = LifecycleState::kActive;
+  m.samples_in = 1200;
+  m.samples_out = 1190;
+  m.samples_rejected = 3;
+  m.errors = 1;
+  m.last_error = "LocalizationRequest: request_id is 0 (ids start at 1)";
+  m.detail_json = R"({"vehicles":2,"map_version":12})";
+  return m;
 }
 
 }  // namespace perennial::msg::testing
