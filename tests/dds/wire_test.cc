@@ -9,7 +9,6 @@
 
 #include "dds_test_support.h"
 #include "perennial/dds/topic.h"
-#include "perennial/msg/cdr.h"
 #include "perennial/msg/messages.h"
 #include "perennial/msg/messages_testing.h"
 
@@ -97,6 +96,46 @@ TEST_F(WireBytes, TheOtherTypesAreEncodeOutput) {
   ExpectWireEqualsEncode(std::vector<msg::PoseStamped>{ex::ExamplePoseStamped()});
   ExpectWireEqualsEncode(std::vector<msg::MapVersion>{ex::ExampleMapVersion("m", 7),
                                                       ex::ExampleMapVersion("map-b", 1)});
+}
+
+TEST_F(WireBytes, LocalizationTypesAreEncodeOutput) {
+  msg::LocalizationRequest relocalize = ex::ExampleLocalizationRequest(1);
+  relocalize.purpose = msg::RequestPurpose::kRelocalize;
+  relocalize.has_prior = false;
+  relocalize.feedback_request_id = 0;
+  relocalize.feedback_map_version = 0;
+  relocalize.observed_landmarks.clear();
+  ExpectWireEqualsEncode(
+      std::vector<msg::LocalizationRequest>{ex::ExampleLocalizationRequest(), relocalize});
+
+  // 2000 landmarks of 64-byte descriptors: ~192 kB, the size of a selection S_k; fragmented.
+  msg::LandmarkSelection failed = ex::ExampleLandmarkSelection(0, 0);
+  failed.status = "no map yet";
+  ExpectWireEqualsEncode(std::vector<msg::LandmarkSelection>{
+      ex::ExampleLandmarkSelection(2000, 20'000), ex::ExampleLandmarkSelection(5, 9, true),
+      failed});
+
+  msg::PoseEstimate lost = ex::ExamplePoseEstimate();
+  lost.localized = false;
+  lost.status = "too few inliers";
+  ExpectWireEqualsEncode(std::vector<msg::PoseEstimate>{ex::ExamplePoseEstimate(), lost});
+}
+
+TEST_F(WireBytes, MapUploadAndServiceTypesAreEncodeOutput) {
+  ExpectWireEqualsEncode(
+      std::vector<msg::CommitRequest>{ex::ExampleCommitRequest(0), ex::ExampleCommitRequest(2)});
+  ExpectWireEqualsEncode(
+      std::vector<msg::CommitResult>{ex::ExampleCommitResult(true), ex::ExampleCommitResult(false)});
+  ExpectWireEqualsEncode(std::vector<msg::MapRequest>{ex::ExampleMapRequest()});
+  ExpectWireEqualsEncode(
+      std::vector<msg::MapChunk>{ex::ExampleMapChunk(true), ex::ExampleMapChunk(false)});
+  ExpectWireEqualsEncode(std::vector<msg::SummarizeRequest>{ex::ExampleSummarizeRequest()});
+  ExpectWireEqualsEncode(std::vector<msg::SummarizeResult>{ex::ExampleSummarizeResult(true),
+                                                           ex::ExampleSummarizeResult(false)});
+  ExpectWireEqualsEncode(
+      std::vector<msg::SortieChunk>{ex::ExampleSortieChunk(0), ex::ExampleSortieChunk(2)});
+  ExpectWireEqualsEncode(std::vector<msg::UploadStatus>{ex::ExampleUploadStatus()});
+  ExpectWireEqualsEncode(std::vector<msg::ServiceStatus>{ex::ExampleServiceStatus()});
 }
 
 }  // namespace

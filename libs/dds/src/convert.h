@@ -1,6 +1,7 @@
 #pragma once
 // Helpers shared by the convert_<idl file>.cc files: borrowing domain storage into C samples and
 // copying C samples out. Private to libs/dds.
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,25 @@ std::vector<T> Copy(const Sequence& in) {
   if (in._length == 0 || in._buffer == nullptr) return {};
   return std::vector<T>(in._buffer, in._buffer + in._length);
 }
+
+// The C++ enums of libs/msg number their values like idlc's C enums (from 0, in IDL order; each
+// convert_<file>.cc checks its enums with static_asserts). FromC leaves the range check to
+// msg::Validate, which every FromC ends with.
+template <typename CEnum, typename Enum>
+CEnum EnumToC(Enum value) {
+  return static_cast<CEnum>(static_cast<std::uint32_t>(value));
+}
+template <typename Enum, typename CEnum>
+Enum EnumFromC(CEnum value) {
+  return static_cast<Enum>(static_cast<std::uint32_t>(value));
+}
+
+// A PoseCovariance and a double[36] are both row-major.
+void ToC(const msg::PoseCovariance& in, double (&out)[36]);
+msg::PoseCovariance FromC(const double (&in)[36]);
+
+void ToC(const msg::Chunk& in, perennial_msg_Chunk* out);
+msg::Chunk FromC(const perennial_msg_Chunk& in);
 
 void ToC(const msg::Header& in, perennial_msg_Header* out);
 msg::Header FromC(const perennial_msg_Header& in);

@@ -1,4 +1,6 @@
 // IDL C structs <-> domain structs for idl/perennial/msg/geometry.idl.
+#include <cstring>
+
 #include "convert.h"
 
 namespace perennial::dds {
@@ -33,6 +35,16 @@ msg::Pose FromC(const perennial_msg_Pose& in) {
   // Eigen's constructor takes (w, x, y, z).
   out.orientation =
       Eigen::Quaterniond(in.orientation.w, in.orientation.x, in.orientation.y, in.orientation.z);
+  return out;
+}
+
+void ToC(const msg::PoseCovariance& in, double (&out)[36]) {
+  std::memcpy(out, in.data(), sizeof(out));
+}
+
+msg::PoseCovariance FromC(const double (&in)[36]) {
+  msg::PoseCovariance out;
+  std::memcpy(out.data(), in, sizeof(in));
   return out;
 }
 

@@ -1,6 +1,4 @@
 // IDL C structs <-> domain structs for idl/perennial/msg/sensors.idl.
-#include <cstring>
-
 #include "convert.h"
 
 namespace perennial::dds {
@@ -57,9 +55,7 @@ void TopicTraits<msg::WheelOdometry>::ToC(const msg::WheelOdometry& in, CType* o
   convert::ToC(in.previous_from_current, &out->previous_from_current);
   convert::ToC(in.linear_velocity, &out->linear_velocity);
   convert::ToC(in.angular_velocity, &out->angular_velocity);
-  // Both are row-major 6x6.
-  static_assert(sizeof(out->covariance) == sizeof(double) * 36);
-  std::memcpy(out->covariance, in.covariance.data(), sizeof(out->covariance));
+  convert::ToC(in.covariance, out->covariance);
 }
 
 msg::WheelOdometry TopicTraits<msg::WheelOdometry>::FromC(const CType& in) {
@@ -70,7 +66,7 @@ msg::WheelOdometry TopicTraits<msg::WheelOdometry>::FromC(const CType& in) {
   out.previous_from_current = convert::FromC(in.previous_from_current);
   out.linear_velocity = convert::FromC(in.linear_velocity);
   out.angular_velocity = convert::FromC(in.angular_velocity);
-  std::memcpy(out.covariance.data(), in.covariance, sizeof(in.covariance));
+  out.covariance = convert::FromC(in.covariance);
   msg::Validate(out);
   return out;
 }

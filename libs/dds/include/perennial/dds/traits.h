@@ -15,12 +15,21 @@
 #include <memory>
 #include <vector>
 
+// idlc's C headers (perennial/msg/<idl file>.h) and the domain types (perennial/msg/messages*.h).
+#include "perennial/msg/chunk.h"
 #include "perennial/msg/features.h"
 #include "perennial/msg/geometry.h"
+#include "perennial/msg/localization.h"
 #include "perennial/msg/map.h"
 #include "perennial/msg/messages.h"
+#include "perennial/msg/messages_localization.h"
+#include "perennial/msg/messages_map.h"
+#include "perennial/msg/messages_service.h"
+#include "perennial/msg/messages_upload.h"
 #include "perennial/msg/rig.h"
 #include "perennial/msg/sensors.h"
+#include "perennial/msg/service.h"
+#include "perennial/msg/upload.h"
 
 namespace perennial::dds {
 
@@ -59,6 +68,18 @@ PERENNIAL_DDS_TRAITS(WheelOdometry);
 PERENNIAL_DDS_TRAITS(RigDescription);
 PERENNIAL_DDS_TRAITS(FeatureFrame);
 PERENNIAL_DDS_TRAITS(MapVersion);
+PERENNIAL_DDS_TRAITS(CommitRequest);
+PERENNIAL_DDS_TRAITS(CommitResult);
+PERENNIAL_DDS_TRAITS(MapRequest);
+PERENNIAL_DDS_TRAITS(MapChunk);
+PERENNIAL_DDS_TRAITS(SummarizeRequest);
+PERENNIAL_DDS_TRAITS(SummarizeResult);
+PERENNIAL_DDS_TRAITS(LocalizationRequest);
+PERENNIAL_DDS_TRAITS(LandmarkSelection);
+PERENNIAL_DDS_TRAITS(PoseEstimate);
+PERENNIAL_DDS_TRAITS(SortieChunk);
+PERENNIAL_DDS_TRAITS(UploadStatus);
+PERENNIAL_DDS_TRAITS(ServiceStatus);
 #undef PERENNIAL_DDS_TRAITS
 
 // A message type that can be a topic.
