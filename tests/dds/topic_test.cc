@@ -18,36 +18,8 @@ using namespace std::chrono_literals;
 using ::testing::HasSubstr;
 namespace ex = ::perennial::msg::testing;
 using testing::kPatience;
-using testing::TestDomainOptions;
+using testing::TwoDomains;
 using testing::UniqueTopic;
-
-// Two DDS stacks in one process (distinct local domains, one wire domain) over loopback: a
-// vehicle and the cloud, say.
-class TwoDomains : public ::testing::Test {
- protected:
-  TwoDomains()
-      : domain_a_(TestDomainOptions(1)),
-        domain_b_(TestDomainOptions(2)),
-        a_(domain_a_),
-        b_(domain_b_) {}
-
-  // Takes from `reader` until `count` samples arrived or kPatience passed.
-  template <typename T>
-  std::vector<T> TakeAtLeast(Reader<T>& reader, std::size_t count) {
-    std::vector<T> all;
-    const auto deadline = std::chrono::steady_clock::now() + kPatience;
-    while (all.size() < count && std::chrono::steady_clock::now() < deadline) {
-      if (!reader.WaitForData(deadline - std::chrono::steady_clock::now())) break;
-      for (T& sample : reader.Take()) all.push_back(std::move(sample));
-    }
-    return all;
-  }
-
-  Domain domain_a_;
-  Domain domain_b_;
-  Participant a_;
-  Participant b_;
-};
 
 TEST_F(TwoDomains, ExchangeKeyedSamples) {
   const std::string name = UniqueTopic("imu");
@@ -113,34 +85,9 @@ TEST_F(TwoDomains, LateJoiningStateReaderGetsTheNewestSamplePerKey) {
 }
 
 TEST_F(TwoDomains, AMalformedSampleIsCountedAndSkippedNotThrown) {
-  const std::string name = UniqueTopic("image");
-  Topic<msg::Image> topic_a(a_, name, "queue", testing::PatientQos());
-  Topic<msg::Image> topic_b(b_, name, "queue", testing::PatientQos());
-  Writer<msg::Image> writer(a_, topic_a);
-  Reader<msg::Image> reader(b_, topic_b);
-  ASSERT_TRUE(writer.WaitForReaders(1, kPatience));
-
-  // Another implementation's writer could send this; ours refuses to (Write validates).
   msg::Image bad = ex::ExampleImage(4, 2);
   bad.data.resize(5);
-  EXPECT_THROW(writer.Write(bad), InputError);
-  BorrowArena arena;
-  perennial_msg_Image sample{};
-  TopicTraits<msg::Image>::ToC(bad, &sample, &arena);
-  ASSERT_EQ(dds_write(writer.handle(), &sample), DDS_RETCODE_OK);
-  writer.Write(ex::ExampleImage(4, 2));
-
-  TakeStats stats;
-  std::vector<msg::Image> good;
-  const auto deadline = std::chrono::steady_clock::now() + kPatience;
-  while (good.size() + stats.rejected < 2 && std::chrono::steady_clock::now() < deadline) {
-    if (!reader.WaitForData(deadline - std::chrono::steady_clock::now())) break;
-    for (msg::Image& m : reader.Take(64, &stats)) good.push_back(std::move(m));
-  }
-  ASSERT_EQ(good.size(), 1u);
-  EXPECT_TRUE(good[0] == ex::ExampleImage(4, 2));
-  EXPECT_EQ(stats.rejected, 1u);
-  EXPECT_THAT(stats.first_error, HasSubstr("Image: data has 5 bytes"));
+  ExpectRejectedAndSkipped(bad, ex::ExampleImage(4, 2), "Image: data has 5 bytes");
 }
 
 TEST_F(TwoDomains, WaitSetWakesForTheReaderWithDataAndTimesOutOtherwise) {

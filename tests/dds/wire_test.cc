@@ -17,18 +17,11 @@ namespace {
 
 namespace ex = ::perennial::msg::testing;
 using testing::kPatience;
-using testing::TestDomainOptions;
 using testing::UniqueTopic;
 using Bytes = std::vector<std::uint8_t>;
 
-class WireBytes : public ::testing::Test {
+class WireBytes : public testing::TwoDomains {
  protected:
-  WireBytes()
-      : domain_a_(TestDomainOptions(11)),
-        domain_b_(TestDomainOptions(12)),
-        a_(domain_a_),
-        b_(domain_b_) {}
-
   // Sends `samples` from domain A and returns what domain B received, serialized.
   template <typename T>
   std::vector<Bytes> SendAndCapture(const std::vector<T>& samples) {
@@ -63,11 +56,6 @@ class WireBytes : public ::testing::Test {
       EXPECT_TRUE(msg::Decode<T>(captured[i]) == samples[i]);
     }
   }
-
-  Domain domain_a_;
-  Domain domain_b_;
-  Participant a_;
-  Participant b_;
 };
 
 TEST_F(WireBytes, ImageIsEncodeOutput) {
@@ -111,9 +99,9 @@ TEST_F(WireBytes, LocalizationTypesAreEncodeOutput) {
   // 2000 landmarks of 64-byte descriptors: ~192 kB, the size of a selection S_k; fragmented.
   msg::LandmarkSelection failed = ex::ExampleLandmarkSelection(0, 0);
   failed.status = "no map yet";
-  ExpectWireEqualsEncode(std::vector<msg::LandmarkSelection>{
-      ex::ExampleLandmarkSelection(2000, 20'000), ex::ExampleLandmarkSelection(5, 9, true),
-      failed});
+  ExpectWireEqualsEncode(
+      std::vector<msg::LandmarkSelection>{ex::ExampleLandmarkSelection(2000, 20'000),
+                                          ex::ExampleLandmarkSelection(5, 9, true), failed});
 
   msg::PoseEstimate lost = ex::ExamplePoseEstimate();
   lost.localized = false;
@@ -124,8 +112,8 @@ TEST_F(WireBytes, LocalizationTypesAreEncodeOutput) {
 TEST_F(WireBytes, MapUploadAndServiceTypesAreEncodeOutput) {
   ExpectWireEqualsEncode(
       std::vector<msg::CommitRequest>{ex::ExampleCommitRequest(0), ex::ExampleCommitRequest(2)});
-  ExpectWireEqualsEncode(
-      std::vector<msg::CommitResult>{ex::ExampleCommitResult(true), ex::ExampleCommitResult(false)});
+  ExpectWireEqualsEncode(std::vector<msg::CommitResult>{ex::ExampleCommitResult(true),
+                                                        ex::ExampleCommitResult(false)});
   ExpectWireEqualsEncode(std::vector<msg::MapRequest>{ex::ExampleMapRequest()});
   ExpectWireEqualsEncode(
       std::vector<msg::MapChunk>{ex::ExampleMapChunk(true), ex::ExampleMapChunk(false)});

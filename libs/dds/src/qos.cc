@@ -27,24 +27,24 @@ Qos& Qos::operator=(const Qos& other) {
   return *this;
 }
 
-std::vector<std::string_view> QosProfileNames() { return {"stream", "state", "queue"}; }
+std::vector<std::string_view> QosProfileNames() { return {kStreamQos, kStateQos, kQueueQos}; }
 
 Qos QosForProfile(std::string_view profile, const QosProfileOptions& options) {
   std::string why;
   if (!options.Check(&why)) throw InputError("QoS profile options: " + why);
   Qos qos;
   dds_qos_t* q = qos.get();
-  if (profile == "stream") {
+  if (profile == kStreamQos) {
     dds_qset_reliability(q, DDS_RELIABILITY_BEST_EFFORT, 0);
     dds_qset_history(q, DDS_HISTORY_KEEP_LAST, options.stream_depth);
     dds_qset_durability(q, DDS_DURABILITY_VOLATILE);
     dds_qset_deadline(q, options.stream_deadline_ns);
     dds_qset_lifespan(q, options.stream_lifespan_ns);
-  } else if (profile == "state") {
+  } else if (profile == kStateQos) {
     dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, options.state_max_blocking_ns);
     dds_qset_durability(q, DDS_DURABILITY_TRANSIENT_LOCAL);
     dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 1);
-  } else if (profile == "queue") {
+  } else if (profile == kQueueQos) {
     dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, options.queue_max_blocking_ns);
     dds_qset_durability(q, DDS_DURABILITY_VOLATILE);
     dds_qset_history(q, DDS_HISTORY_KEEP_ALL, 0);

@@ -3,6 +3,9 @@
 #include <dds/ddsi/ddsi_serdata.h>
 
 #include <algorithm>
+#include <vector>
+
+#include "perennial/common/error.h"
 
 namespace perennial::dds {
 namespace {
@@ -33,12 +36,50 @@ bool WaitForStatus(dds_entity_t participant, dds_entity_t entity, std::uint32_t 
   }
 }
 
+// The publisher or subscriber that puts a writer or reader of `topic_name` in `partitions`; none
+// (the participant's implicit one, in the default partition) without partitions, which a
+// per-vehicle topic must have.
+Entity PartitionGroup(const Participant& participant, const std::string& topic_name,
+                      bool per_vehicle, const Partitions& partitions, bool publisher) {
+  if (partitions.empty()) {
+    if (per_vehicle) {
+      throw InvariantError("topic " + topic_name +
+                           " is per vehicle: its readers and writers need vehicle partitions "
+                           "(VehiclePartition, AllVehiclesPartition)");
+    }
+    return Entity();
+  }
+  std::vector<const char*> names;
+  for (const std::string& name : partitions.names) {
+    if (publisher && name.find_first_of("*?") != std::string::npos) {
+      throw InputError("writer of " + topic_name + ": partition '" + name +
+                       "' holds a wildcard (only readers' partitions may)");
+    }
+    names.push_back(name.c_str());
+  }
+  Qos qos;
+  dds_qset_partition(qos.get(), static_cast<std::uint32_t>(names.size()), names.data());
+  return publisher
+             ? Entity(DdsCheck(dds_create_publisher(participant.handle(), qos.get(), nullptr),
+                               "dds_create_publisher(" + topic_name + ")"))
+             : Entity(DdsCheck(dds_create_subscriber(participant.handle(), qos.get(), nullptr),
+                               "dds_create_subscriber(" + topic_name + ")"));
+}
+
+dds_entity_t ParentOf(const Participant& participant, const Entity& group) {
+  return group ? group.handle() : participant.handle();
+}
+
 }  // namespace
 
 ReaderBase::ReaderBase(const Participant& participant, dds_entity_t topic,
-                       const std::string& topic_name, const Qos& qos)
-    : reader_(DdsCheck(dds_create_reader(participant.handle(), topic, qos.get(), nullptr),
-                       "dds_create_reader(" + topic_name + ")")),
+                       const std::string& topic_name, bool per_vehicle, const Qos& qos,
+                       const Partitions& partitions)
+    : subscriber_(
+          PartitionGroup(participant, topic_name, per_vehicle, partitions, /*publisher=*/false)),
+      reader_(
+          DdsCheck(dds_create_reader(ParentOf(participant, subscriber_), topic, qos.get(), nullptr),
+                   "dds_create_reader(" + topic_name + ")")),
       condition_(DdsCheck(dds_create_readcondition(reader_.handle(), DDS_NOT_READ_SAMPLE_STATE |
                                                                          DDS_ANY_VIEW_STATE |
                                                                          DDS_ANY_INSTANCE_STATE),
@@ -105,9 +146,13 @@ ReaderBase::Loan::~Loan() {
 }
 
 WriterBase::WriterBase(const Participant& participant, dds_entity_t topic,
-                       const std::string& topic_name, const Qos& qos)
-    : writer_(DdsCheck(dds_create_writer(participant.handle(), topic, qos.get(), nullptr),
-                       "dds_create_writer(" + topic_name + ")")),
+                       const std::string& topic_name, bool per_vehicle, const Qos& qos,
+                       const Partitions& partitions)
+    : publisher_(
+          PartitionGroup(participant, topic_name, per_vehicle, partitions, /*publisher=*/true)),
+      writer_(
+          DdsCheck(dds_create_writer(ParentOf(participant, publisher_), topic, qos.get(), nullptr),
+                   "dds_create_writer(" + topic_name + ")")),
       call_name_("dds_write(" + topic_name + ")") {}
 
 std::uint32_t WriterBase::MatchedReaders() const {

@@ -54,6 +54,10 @@ class Qos {
   std::unique_ptr<dds_qos_t, Deleter> qos_;
 };
 
+inline constexpr std::string_view kStreamQos = "stream";
+inline constexpr std::string_view kStateQos = "state";
+inline constexpr std::string_view kQueueQos = "queue";
+
 // "stream", "state", "queue".
 std::vector<std::string_view> QosProfileNames();
 

@@ -1,12 +1,16 @@
 #pragma once
-// Typed topics, writers and readers over the Cyclone DDS C API, and bounded waits.
+// Typed topics, writers and readers over the Cyclone DDS C API, partitions, and bounded waits.
 //
 //   Participant participant(domain);
-//   Topic<msg::MapVersion> topic(participant, "perennial/map/version", "state");
+//   Topic topic(participant, topics::kMapVersion);     // name and QoS from topics.h
 //   Writer<msg::MapVersion> writer(participant, topic);
 //   Reader<msg::MapVersion> reader(participant, topic);
 //   writer.Write(version);                        // validates, then dds_write
 //   if (reader.WaitForData(100ms)) for (auto& v : reader.Take()) ...
+//
+//   Topic pose(participant, topics::kPoseEstimate);    // per vehicle
+//   Writer<msg::PoseEstimate> out(participant, pose, VehiclePartition("v7"));
+//   Reader<msg::PoseEstimate> all(participant, pose, AllVehiclesPartition());
 //
 // Readers and writers take the topic's QoS unless given their own. Every wait is bounded by a
 // timeout; nothing here sleeps.
@@ -28,9 +32,34 @@
 
 namespace perennial::dds {
 
+// What a topic of the mesh is: its name, its QoS class (a profile of qos.h) and whether it lives
+// in each vehicle's partition (per_vehicle) or in the default one. The mesh's table of them is
+// perennial/dds/topics.h.
+template <TopicType T>
+struct TopicSpec {
+  std::string_view name;
+  std::string_view qos;
+  bool per_vehicle = false;
+};
+
+// The DDS partitions of a writer's publisher or a reader's subscriber. A writer and a reader
+// match only when they share one; no names is the default partition "". A reader's names may
+// hold the wildcards '*' and '?' ("vehicle/*" matches every vehicle); a writer's may not
+// (a wildcard matches names, not another wildcard, so a wildcard writer would be unreachable).
+struct Partitions {
+  std::vector<std::string> names;
+  bool empty() const { return names.empty(); }
+};
+
 template <TopicType T>
 class Topic {
  public:
+  // The topic of `spec`, with the QoS of its class.
+  Topic(const Participant& participant, const TopicSpec<T>& spec,
+        const QosProfileOptions& options = {})
+      : Topic(participant, std::string(spec.name), spec.qos, options) {
+    per_vehicle_ = spec.per_vehicle;
+  }
   // `profile` is a QoS profile name (qos.h).
   Topic(const Participant& participant, std::string name, std::string_view profile,
         const QosProfileOptions& options = {})
@@ -44,11 +73,14 @@ class Topic {
 
   const std::string& name() const { return name_; }
   const Qos& qos() const { return qos_; }
+  // Readers and writers of a per-vehicle topic must be given partitions.
+  bool per_vehicle() const { return per_vehicle_; }
   dds_entity_t handle() const { return entity_.handle(); }
 
  private:
   std::string name_;
   Qos qos_;
+  bool per_vehicle_ = false;
   Entity entity_;
 };
 
@@ -80,8 +112,9 @@ class ReaderBase {
   dds_entity_t data_condition() const { return condition_.handle(); }
 
  protected:
+  // Throws InvariantError for a per-vehicle topic without partitions.
   ReaderBase(const Participant& participant, dds_entity_t topic, const std::string& topic_name,
-             const Qos& qos);
+             bool per_vehicle, const Qos& qos, const Partitions& partitions);
 
   // dds_take / dds_read with a loan into `samples`; returns the count. The caller converts and
   // then calls ReturnLoan (Loan does both in order).
@@ -103,6 +136,7 @@ class ReaderBase {
   };
 
  private:
+  Entity subscriber_;  // only with partitions; before reader_, which it owns
   Entity reader_;
   Entity condition_;
   Entity waitset_;
@@ -113,10 +147,18 @@ class Reader : public ReaderBase {
  public:
   using CType = typename TopicTraits<T>::CType;
 
+  // In the default partition, with the topic's QoS unless given one.
   Reader(const Participant& participant, const Topic<T>& topic)
-      : Reader(participant, topic, topic.qos()) {}
+      : Reader(participant, topic, Partitions{}, topic.qos()) {}
   Reader(const Participant& participant, const Topic<T>& topic, const Qos& qos)
-      : ReaderBase(participant, topic.handle(), topic.name(), qos) {}
+      : Reader(participant, topic, Partitions{}, qos) {}
+  // In `partitions` (wildcards allowed).
+  Reader(const Participant& participant, const Topic<T>& topic, const Partitions& partitions)
+      : Reader(participant, topic, partitions, topic.qos()) {}
+  Reader(const Participant& participant, const Topic<T>& topic, const Partitions& partitions,
+         const Qos& qos)
+      : ReaderBase(participant, topic.handle(), topic.name(), topic.per_vehicle(), qos,
+                   partitions) {}
 
   // Removes up to `max` samples from the reader.
   std::vector<T> Take(std::size_t max = 64, TakeStats* stats = nullptr) {
@@ -158,11 +200,14 @@ class WriterBase {
   dds_entity_t handle() const { return writer_.handle(); }
 
  protected:
+  // Throws InvariantError for a per-vehicle topic without partitions, InputError for a partition
+  // name with a wildcard.
   WriterBase(const Participant& participant, dds_entity_t topic, const std::string& topic_name,
-             const Qos& qos);
+             bool per_vehicle, const Qos& qos, const Partitions& partitions);
   const std::string& call_name() const { return call_name_; }
 
  private:
+  Entity publisher_;  // only with partitions; before writer_, which it owns
   Entity writer_;
   std::string call_name_;
 };
@@ -172,10 +217,18 @@ class Writer : public WriterBase {
  public:
   using CType = typename TopicTraits<T>::CType;
 
+  // In the default partition, with the topic's QoS unless given one.
   Writer(const Participant& participant, const Topic<T>& topic)
-      : Writer(participant, topic, topic.qos()) {}
+      : Writer(participant, topic, Partitions{}, topic.qos()) {}
   Writer(const Participant& participant, const Topic<T>& topic, const Qos& qos)
-      : WriterBase(participant, topic.handle(), topic.name(), qos) {}
+      : Writer(participant, topic, Partitions{}, qos) {}
+  // In `partitions` (no wildcards).
+  Writer(const Participant& participant, const Topic<T>& topic, const Partitions& partitions)
+      : Writer(participant, topic, partitions, topic.qos()) {}
+  Writer(const Participant& participant, const Topic<T>& topic, const Partitions& partitions,
+         const Qos& qos)
+      : WriterBase(participant, topic.handle(), topic.name(), topic.per_vehicle(), qos,
+                   partitions) {}
 
   // Throws InputError for an invalid message and DdsError for any failure, including a
   // back-pressure timeout of a "queue" topic.
