@@ -40,4 +40,11 @@ Partitions VehiclePartitions(std::span<const std::string> vehicle_ids) {
 
 Partitions AllVehiclesPartition() { return Partitions{{std::string(kVehiclePrefix) + "*"}}; }
 
+std::size_t WireBytesEstimate(std::size_t payload_bytes) {
+  constexpr std::size_t kFragment = 1344;
+  constexpr std::size_t kPerDatagram = 28 + 20 + 36 + 12;
+  const std::size_t datagrams = payload_bytes <= kFragment ? 1 : (payload_bytes + kFragment - 1) / kFragment;
+  return payload_bytes + datagrams * kPerDatagram;
+}
+
 }  // namespace perennial::dds

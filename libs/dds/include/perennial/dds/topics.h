@@ -68,6 +68,10 @@ inline constexpr TopicSpec<msg::Imu> kImu{"perennial/vehicle/imu", kStreamQos, t
 // Camera images (keyed by vehicle and camera). stream: the largest samples of the mesh; a
 // reliable image stream would stall the front-end behind one lost fragment.
 inline constexpr TopicSpec<msg::Image> kImages{"perennial/vehicle/images", kStreamQos, true};
+// The vehicle's position fix before it starts (GNSS; in replay the recording's first ground-truth
+// pose): the first frame is tracked from it. state: latched, so a pose solver that starts or
+// restarts after it was sent still gets it.
+inline constexpr TopicSpec<msg::PoseStamped> kFix{"perennial/vehicle/fix", kStateQos, true};
 // The rig's calibration, announced once. state: latched, so a service that starts later gets it.
 inline constexpr TopicSpec<msg::RigDescription> kRig{"perennial/vehicle/rig", kStateQos, true};
 
@@ -122,6 +126,7 @@ inline constexpr std::tuple kAllTopicSpecs{kLocalizationRequest,
                                            kWheelOdometry,
                                            kImu,
                                            kImages,
+                                           kFix,
                                            kRig,
                                            kUploadChunk,
                                            kUploadStatus,
@@ -154,5 +159,12 @@ Partitions VehiclePartition(std::string_view vehicle_id);
 Partitions VehiclePartitions(std::span<const std::string> vehicle_ids);
 // Every vehicle's partition, "vehicle/*": for readers only (a writer refuses wildcards).
 Partitions AllVehiclesPartition();
+
+// The bytes a sample of `payload_bytes` (its CDR encoding) costs on the wire, estimated from the
+// RTPS message structure of Cyclone's defaults: one UDP datagram (28 bytes of IP and UDP headers,
+// a 20-byte RTPS header, a 32-byte DATA or 36-byte DATA_FRAG submessage with its inline QoS and a
+// 12-byte INFO_TS) per FragmentSize (1344 bytes) of payload. Acknowledgements and heartbeats of
+// reliable topics come on top (a few per cent). Cyclone 0.10 has no per-writer byte counter.
+std::size_t WireBytesEstimate(std::size_t payload_bytes);
 
 }  // namespace perennial::dds

@@ -1,0 +1,139 @@
+#include "landmark_selector_service.h"
+
+#include <sstream>
+
+#include "perennial/common/error.h"
+#include "perennial/localization/messages.h"
+
+namespace perennial::services {
+
+LandmarkSelectorService::LandmarkSelectorService(const dds::Participant& participant, const std::string& name)
+    : Node("landmark-selector", name, participant) {}
+
+LandmarkSelectorService::~LandmarkSelectorService() = default;
+
+void LandmarkSelectorService::OnConfigure(YamlFields& f) {
+  localization::LandmarkSelectorOptions o;
+  std::string ranking(localization::RankingFunctionName(o.ranker.function));
+  f.GetString("ranking", &ranking);
+  o.ranker.function = localization::ParseRankingFunction(ranking);
+  f.GetNumber("sr", 1e-6, 1.0, &o.ranker.selection.selection_ratio);
+  uint64_t max_landmarks = 0;
+  f.GetUint64("max_landmarks", 0, uint64_t{1} << 32, &max_landmarks);
+  if (max_landmarks > 0) o.ranker.selection.max_landmarks = max_landmarks;
+  f.GetNumber("candidate_radius_m", 0.1, 10000.0, &o.candidate_radius_m);
+  f.GetNumber("relocalization_radius_m", 0.1, 10000.0, &o.relocalization_radius_m);
+  if (const YAML::Node* p = f.Find("partitions")) {
+    if (!p->IsSequence() || p->size() == 0) f.Fail("partitions", "must be a non-empty list of partition names");
+    partitions_.clear();
+    for (const YAML::Node& n : *p) partitions_.push_back(n.as<std::string>());
+  }
+  std::string why;
+  if (!o.Check(&why)) f.Fail("options", why);
+  options_ = o;
+  replica_ = std::make_unique<service::MapReplica>(participant(), name());
+  request_topic_.emplace(participant(), dds::topics::kLocalizationRequest);
+  selection_topic_.emplace(participant(), dds::topics::kLandmarkSelection);
+  requests_.emplace(participant(), *request_topic_, dds::Partitions{partitions_});
+  Watch(*requests_);
+  Watch(replica_->version_reader());
+  Watch(replica_->chunk_reader());
+}
+
+std::string LandmarkSelectorService::EffectiveOptions() const {
+  std::ostringstream s;
+  s << "ranking: " << localization::RankingFunctionName(options_.ranker.function) << "\n"
+    << "sr: " << options_.ranker.selection.selection_ratio << "\n"
+    << "max_landmarks: "
+    << (options_.ranker.selection.max_landmarks == std::numeric_limits<size_t>::max()
+            ? std::string("0  # no cap")
+            : std::to_string(options_.ranker.selection.max_landmarks))
+    << "\n"
+    << "candidate_radius_m: " << options_.candidate_radius_m << "\n"
+    << "relocalization_radius_m: " << options_.relocalization_radius_m << "\n"
+    << "partitions: [";
+  for (size_t i = 0; i < partitions_.size(); ++i) s << (i ? ", " : "") << '"' << partitions_[i] << '"';
+  s << "]";
+  return s.str();
+}
+
+nlohmann::json LandmarkSelectorService::Detail() const {
+  nlohmann::json vehicles = nlohmann::json::object();
+  for (const auto& [vehicle, link] : links_) {
+    nlohmann::json v = {{"selections", link->selections},
+                        {"downlink_payload_bytes", link->payload_bytes},
+                        {"downlink_wire_bytes", link->wire_bytes}};
+    if (selector_) {
+      if (const auto* stats = selector_->Stats(vehicle)) {
+        v["feedback_applied"] = stats->feedback_applied;
+        v["feedback_dropped"] = stats->feedback_dropped;
+        v["landmarks_sent"] = stats->landmarks_sent;
+      }
+    }
+    vehicles[vehicle] = v;
+  }
+  const auto map = replica_ ? replica_->map() : nullptr;
+  return {{"ranking", localization::RankingFunctionName(options_.ranker.function)},
+          {"sr", options_.ranker.selection.selection_ratio},
+          {"map_version", map ? map->version() : 0},
+          {"map_landmarks", map ? map->landmarks().size() : 0},
+          {"maps_installed", maps_installed_},
+          {"replica_bytes", replica_ ? replica_->bytes_received() : 0},
+          {"vehicles", vehicles}};
+}
+
+LandmarkSelectorService::VehicleLink& LandmarkSelectorService::LinkOf(const std::string& vehicle) {
+  auto it = links_.find(vehicle);
+  if (it == links_.end()) {
+    auto link = std::make_unique<VehicleLink>(VehicleLink{
+        dds::Writer<msg::LandmarkSelection>(participant(), *selection_topic_, dds::VehiclePartition(vehicle))});
+    it = links_.emplace(vehicle, std::move(link)).first;
+  }
+  return *it->second;
+}
+
+void LandmarkSelectorService::Answer(const msg::LocalizationRequest& m) {
+  const localization::SelectionRequest request = localization::FromMessage(m);
+  localization::Selection selection;
+  if (!selector_) {
+    selection.request_id = request.request_id;
+    selection.purpose = request.purpose;
+    selection.status = "the selector has no map yet";
+  } else {
+    selection = selector_->Select(m.vehicle_id, request);
+  }
+  const msg::LandmarkSelection out = localization::ToMessage(selection, m.vehicle_id, m.header.stamp_ns);
+  VehicleLink& link = LinkOf(m.vehicle_id);
+  link.writer.Write(out);
+  const size_t payload = msg::Encode(out).size();
+  ++link.selections;
+  link.payload_bytes += payload;
+  link.wire_bytes += dds::WireBytesEstimate(payload);
+  CountOut();
+}
+
+size_t LandmarkSelectorService::OnSpin() {
+  size_t n = 0;
+  try {
+    if (replica_->Spin()) {
+      const auto map = replica_->map();
+      if (selector_) {
+        selector_->SetMap(map);
+      } else {
+        selector_.emplace(map, options_);
+      }
+      ++maps_installed_;
+      ++n;
+    }
+  } catch (const InputError& e) {
+    Reject("map chunk", e.what());
+  }
+  n += TakeEach(*requests_, "localization request", [&](const msg::LocalizationRequest& m) { Answer(m); });
+  return n;
+}
+
+void LandmarkSelectorService::Tick(int64_t now_ns) {
+  if (replica_) replica_->Tick(now_ns);
+}
+
+}  // namespace perennial::services

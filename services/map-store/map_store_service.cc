@@ -1,0 +1,186 @@
+#include "map_store_service.h"
+
+#include <filesystem>
+#include <sstream>
+
+#include "perennial/common/error.h"
+#include "perennial/map/commit.h"
+#include "perennial/map/delta.h"
+#include "perennial/map/snapshot.h"
+
+namespace perennial::services {
+
+namespace fs = std::filesystem;
+
+struct MapStoreService::Io {
+  explicit Io(const dds::Participant& p)
+      : version_topic(p, dds::topics::kMapVersion),
+        request_topic(p, dds::topics::kMapRequest),
+        chunk_topic(p, dds::topics::kMapChunk),
+        commit_topic(p, dds::topics::kMapCommit),
+        result_topic(p, dds::topics::kMapCommitResult),
+        version(p, version_topic),
+        requests(p, request_topic),
+        chunks(p, chunk_topic),
+        commits(p, commit_topic),
+        results(p, result_topic) {}
+  dds::Topic<msg::MapVersion> version_topic;
+  dds::Topic<msg::MapRequest> request_topic;
+  dds::Topic<msg::MapChunk> chunk_topic;
+  dds::Topic<msg::CommitRequest> commit_topic;
+  dds::Topic<msg::CommitResult> result_topic;
+  dds::Writer<msg::MapVersion> version;
+  dds::Reader<msg::MapRequest> requests;
+  dds::Writer<msg::MapChunk> chunks;
+  dds::Reader<msg::CommitRequest> commits;
+  dds::Writer<msg::CommitResult> results;
+};
+
+MapStoreService::MapStoreService(const dds::Participant& participant, const std::string& name)
+    : Node("map-store", name, participant) {}
+
+MapStoreService::~MapStoreService() = default;
+
+void MapStoreService::OnConfigure(YamlFields& f) {
+  MapStoreOptions o;
+  f.GetString("map", &o.map);
+  f.GetString("map_id", &o.map_id);
+  f.GetUint64("chunk_bytes", 1024, 1 << 20, &o.chunk_bytes);
+  f.GetInt("history", 1, 1000, &o.history);
+  if (o.map.empty()) f.Fail("map", "must name the map file");
+  if (o.map_id.empty()) o.map_id = fs::path(o.map).stem().string();
+  options_ = o;
+  store_.emplace(map::MapStore::Open(o.map, fs::exists(o.map) ? map::OpenMode::kOpenExisting : map::OpenMode::kCreate));
+  history_.clear();
+  history_.push_back(std::make_shared<const map::Map>(store_->Load()));
+  io_ = std::make_unique<Io>(participant());
+  Watch(io_->requests);
+  Watch(io_->commits);
+}
+
+void MapStoreService::OnActivate() { PublishVersion("opened"); }
+
+std::string MapStoreService::EffectiveOptions() const {
+  std::ostringstream s;
+  s << "map: " << options_.map << "\nmap_id: " << options_.map_id << "\nchunk_bytes: " << options_.chunk_bytes
+    << "\nhistory: " << options_.history;
+  return s.str();
+}
+
+nlohmann::json MapStoreService::Detail() const {
+  const map::Map& map = *history_.back();
+  return {{"map_id", options_.map_id},
+          {"map_version", map.version()},
+          {"landmarks", map.landmarks().size()},
+          {"sessions", map.sessions().size()},
+          {"commits_applied", commits_applied_},
+          {"commits_stale", commits_stale_},
+          {"commits_refused", commits_refused_},
+          {"snapshots_sent", snapshots_sent_},
+          {"deltas_sent", deltas_sent_},
+          {"bytes_sent", bytes_sent_}};
+}
+
+void MapStoreService::PublishVersion(const std::string& change) {
+  const map::Map& map = *history_.back();
+  msg::MapVersion v;
+  v.map_id = options_.map_id;
+  v.version = static_cast<uint64_t>(map.version());
+  v.session_count = static_cast<uint32_t>(map.sessions().size());
+  v.vertex_count = map.vertices().size();
+  v.landmark_count = map.landmarks().size();
+  v.change = change;
+  io_->version.Write(v);
+  CountOut();
+}
+
+void MapStoreService::Serve(const msg::MapRequest& request) {
+  if (request.map_id != options_.map_id) throw InputError("a request for map '" + request.map_id + "'");
+  const std::shared_ptr<const map::Map>& current = history_.back();
+  std::shared_ptr<const map::Map> base;
+  for (const auto& m : history_) {
+    if (request.have_version > 0 && static_cast<uint64_t>(m->version()) == request.have_version) base = m;
+  }
+  if (base == current) return;  // already current: nothing to send
+  std::string payload;
+  msg::MapChunk header;
+  header.requester = request.requester;
+  header.map_id = options_.map_id;
+  header.version = static_cast<uint64_t>(current->version());
+  if (base) {
+    payload = map::EncodeDelta(map::Diff(*base, *current));
+    header.delta = true;
+    header.base_version = static_cast<uint64_t>(base->version());
+    ++deltas_sent_;
+  } else {
+    payload = map::EncodeSnapshot(*current);
+    ++snapshots_sent_;
+  }
+  const std::span<const uint8_t> bytes(reinterpret_cast<const uint8_t*>(payload.data()), payload.size());
+  const msg::ChunkSplitter splitter(bytes, options_.chunk_bytes);
+  for (uint32_t i = 0; i < splitter.count(); ++i) {
+    msg::MapChunk chunk = header;
+    chunk.data = splitter.chunk(i);
+    io_->chunks.Write(chunk);
+    CountOut();
+  }
+  bytes_sent_ += payload.size();
+}
+
+void MapStoreService::Reply(const std::string& commit_id, bool accepted, bool stale, const std::string& reason) {
+  msg::CommitResult r;
+  r.commit_id = commit_id;
+  r.accepted = accepted;
+  r.stale = stale;
+  r.map_version = static_cast<uint64_t>(history_.back()->version());
+  r.reason = reason;
+  io_->results.Write(r);
+  CountOut();
+}
+
+void MapStoreService::OnCommitChunk(const msg::CommitRequest& request) {
+  if (request.map_id != options_.map_id) {
+    Reply(request.commit_id, false, false, "this store holds map '" + options_.map_id + "'");
+    throw InputError("a commit for map '" + request.map_id + "'");
+  }
+  auto it = commits_in_progress_.find(request.commit_id);
+  if (it == commits_in_progress_.end()) {
+    it = commits_in_progress_.emplace(request.commit_id, msg::ChunkAssembler("commit " + request.commit_id)).first;
+  }
+  try {
+    it->second.Add(request.payload);
+  } catch (const InputError& e) {
+    Reply(request.commit_id, false, false, e.what());
+    throw;
+  }
+  if (!it->second.complete()) return;
+  const std::vector<uint8_t> bytes = it->second.Take();
+  commits_in_progress_.erase(it);
+  map::Commit commit;
+  try {
+    commit = map::DecodeCommit(std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+  } catch (const InputError& e) {
+    ++commits_refused_;
+    Reply(request.commit_id, false, false, e.what());
+    throw;
+  }
+  const map::CommitOutcome outcome = map::ApplyCommit(*store_, commit);
+  if (!outcome.applied) {
+    if (outcome.stale) ++commits_stale_; else ++commits_refused_;
+    Reply(request.commit_id, false, outcome.stale, outcome.reason);
+    return;
+  }
+  ++commits_applied_;
+  history_.push_back(std::make_shared<const map::Map>(store_->Load()));
+  while (static_cast<int>(history_.size()) > options_.history) history_.pop_front();
+  Reply(request.commit_id, true, outcome.stale, "");
+  PublishVersion(request.sender + ": " + request.commit_id);
+}
+
+size_t MapStoreService::OnSpin() {
+  size_t n = TakeEach(io_->commits, "commit", [&](const msg::CommitRequest& r) { OnCommitChunk(r); });
+  n += TakeEach(io_->requests, "map request", [&](const msg::MapRequest& r) { Serve(r); });
+  return n;
+}
+
+}  // namespace perennial::services

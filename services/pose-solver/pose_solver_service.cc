@@ -1,0 +1,243 @@
+#include "pose_solver_service.h"
+
+#include <sstream>
+
+#include "perennial/common/error.h"
+#include "perennial/localization/messages.h"
+#include "perennial/msg/rig_conversion.h"
+
+namespace perennial::services {
+
+bool PoseSolverOptions::Check(std::string* why) const {
+  if (vehicle.empty()) {
+    *why = "vehicle must name the vehicle (its partition is vehicle/<vehicle>)";
+    return false;
+  }
+  if (!(selection_timeout_ms > 0.0) || !(input_wait_ms >= 0.0)) {
+    *why = "selection_timeout_ms must be > 0 and input_wait_ms >= 0";
+    return false;
+  }
+  if (max_queued_frames < 1) {
+    *why = "max_queued_frames must be at least 1";
+    return false;
+  }
+  std::string inner;
+  if (!tracker.Check(&inner)) {
+    *why = "tracker: " + inner;
+    return false;
+  }
+  return true;
+}
+
+struct PoseSolverService::Io {
+  Io(const dds::Participant& p, const std::string& vehicle)
+      : partition(dds::VehiclePartition(vehicle)),
+        rig_topic(p, dds::topics::kRig),
+        fix_topic(dds::Topic<msg::PoseStamped>(p, dds::topics::kFix)),
+        odometry_topic(dds::Topic<msg::WheelOdometry>(p, dds::topics::kOdometry)),
+        features_topic(p, dds::topics::kFeatures),
+        selection_topic(p, dds::topics::kLandmarkSelection),
+        request_topic(p, dds::topics::kLocalizationRequest),
+        pose_topic(p, dds::topics::kPoseEstimate),
+        rig(p, rig_topic, partition),
+        fix(p, fix_topic, partition),
+        odometry(p, odometry_topic, partition),
+        features(p, features_topic, partition),
+        selection(p, selection_topic, partition),
+        request(p, request_topic, partition),
+        pose(p, pose_topic, partition) {}
+  dds::Partitions partition;
+  dds::Topic<msg::RigDescription> rig_topic;
+  dds::Topic<msg::PoseStamped> fix_topic;
+  dds::Topic<msg::WheelOdometry> odometry_topic;
+  dds::Topic<msg::FeatureFrame> features_topic;
+  dds::Topic<msg::LandmarkSelection> selection_topic;
+  dds::Topic<msg::LocalizationRequest> request_topic;
+  dds::Topic<msg::PoseEstimate> pose_topic;
+  dds::Reader<msg::RigDescription> rig;
+  dds::Reader<msg::PoseStamped> fix;
+  dds::Reader<msg::WheelOdometry> odometry;
+  dds::Reader<msg::FeatureFrame> features;
+  dds::Reader<msg::LandmarkSelection> selection;
+  dds::Writer<msg::LocalizationRequest> request;
+  dds::Writer<msg::PoseEstimate> pose;
+};
+
+PoseSolverService::PoseSolverService(const dds::Participant& participant, const std::string& name)
+    : Node("pose-solver", name, participant) {}
+
+PoseSolverService::~PoseSolverService() = default;
+
+void PoseSolverService::OnConfigure(YamlFields& f) {
+  PoseSolverOptions o;
+  f.GetString("vehicle", &o.vehicle);
+  f.GetNumber("selection_timeout_ms", 1.0, 600000.0, &o.selection_timeout_ms);
+  f.GetNumber("input_wait_ms", 0.0, 60000.0, &o.input_wait_ms);
+  f.GetInt("max_queued_frames", 1, 1000, &o.max_queued_frames);
+  int after_lost = static_cast<int>(o.tracker.relocalize_after_lost);
+  f.GetInt("relocalize_after_lost", 1, 1000000, &after_lost);
+  o.tracker.relocalize_after_lost = static_cast<uint32_t>(after_lost);
+  f.GetBool("relocalize_on_failure", &o.tracker.relocalize_on_failure);
+  f.GetBool("compute_reference", &o.tracker.compute_reference);
+  std::string why;
+  if (!o.Check(&why)) f.Fail("options", why);
+  options_ = o;
+  io_ = std::make_unique<Io>(participant(), options_.vehicle);
+  Watch(io_->rig);
+  Watch(io_->fix);
+  Watch(io_->odometry);
+  Watch(io_->features);
+  Watch(io_->selection);
+}
+
+std::string PoseSolverService::EffectiveOptions() const {
+  std::ostringstream s;
+  s << "vehicle: " << options_.vehicle << "\n"
+    << "selection_timeout_ms: " << options_.selection_timeout_ms << "\n"
+    << "input_wait_ms: " << options_.input_wait_ms << "\n"
+    << "max_queued_frames: " << options_.max_queued_frames << "\n"
+    << "relocalize_after_lost: " << options_.tracker.relocalize_after_lost << "\n"
+    << "relocalize_on_failure: " << (options_.tracker.relocalize_on_failure ? "true" : "false") << "\n"
+    << "compute_reference: " << (options_.tracker.compute_reference ? "true" : "false");
+  return s.str();
+}
+
+nlohmann::json PoseSolverService::Detail() const {
+  return {{"vehicle", options_.vehicle},
+          {"iterations", iterations_},
+          {"localized", localized_},
+          {"abandoned", abandoned_},
+          {"frames_dropped", frames_dropped_},
+          {"selections", selections_},
+          {"downlink_payload_bytes", downlink_payload_bytes_},
+          {"downlink_wire_bytes", downlink_wire_bytes_},
+          {"uplink_payload_bytes", uplink_payload_bytes_},
+          {"map_version", last_map_version_},
+          {"has_rig", rig_.has_value()}};
+}
+
+void PoseSolverService::OnRig(const msg::RigDescription& rig) {
+  if (rig.vehicle_id != options_.vehicle) throw InputError("a rig of vehicle '" + rig.vehicle_id + "'");
+  if (rig_) {
+    if (*rig_ == rig) return;  // the latched sample again
+    throw InputError("a second, different rig while tracking (restart the pose solver for a new rig)");
+  }
+  tracker_.emplace(msg::RigFromMessage(rig), options_.tracker);
+  rig_ = rig;
+  if (fix_) tracker_->SetInitialPose(*fix_);
+  for (const msg::WheelOdometry& m : pending_odometry_) tracker_->AddOdometry(m);
+  pending_odometry_.clear();
+}
+
+void PoseSolverService::Send(const localization::SelectionRequest& request) {
+  const msg::LocalizationRequest m = localization::ToMessage(request, options_.vehicle);
+  io_->request.Write(m);
+  uplink_payload_bytes_ += msg::Encode(m).size();
+  request_sent_ns_.reset();
+  CountOut();
+}
+
+void PoseSolverService::Publish(const localization::IterationResult& result) {
+  io_->pose.Write(localization::ToMessage(result, options_.vehicle));
+  ++iterations_;
+  if (result.localized) ++localized_;
+  request_sent_ns_.reset();
+  CountOut();
+}
+
+void PoseSolverService::OnSelection(const msg::LandmarkSelection& m) {
+  if (m.vehicle_id != options_.vehicle) throw InputError("a selection for vehicle '" + m.vehicle_id + "'");
+  ++selections_;
+  const size_t payload = msg::Encode(m).size();
+  downlink_payload_bytes_ += payload;
+  downlink_wire_bytes_ += dds::WireBytesEstimate(payload);
+  if (!tracker_ || !tracker_->iteration_open()) {
+    throw InputError("selection for request " + std::to_string(m.request_id) + " while no request is open");
+  }
+  if (m.map_version < last_map_version_) {
+    throw InputError("selection for map version " + std::to_string(m.map_version) + ", older than version " +
+                     std::to_string(last_map_version_) + " already used");
+  }
+  const localization::Selection selection = localization::FromMessage(m);
+  const localization::TrackerStep step = tracker_->Continue(selection);  // throws for another request
+  last_map_version_ = m.map_version;
+  if (step.request) {
+    Send(*step.request);
+  } else {
+    Publish(*step.result);
+    TryBegin();
+  }
+}
+
+void PoseSolverService::TryBegin() {
+  if (!tracker_ || tracker_->iteration_open()) return;
+  while (static_cast<int>(frames_.size()) > options_.max_queued_frames) {
+    frames_.pop_front();
+    ++frames_dropped_;
+  }
+  while (!frames_.empty()) {
+    const msg::FeatureFrame& frame = frames_.front();
+    const bool ready = began_any_ ? (!odometry_end_ns_ || *odometry_end_ns_ >= frame.header.stamp_ns)
+                                  : fix_.has_value();
+    if (!ready && !head_wait_over_) return;  // wait for the odometry or the fix (Tick decides)
+    msg::FeatureFrame next = std::move(frames_.front());
+    frames_.pop_front();
+    waiting_since_ns_.reset();
+    head_wait_over_ = false;
+    try {
+      const localization::SelectionRequest request = tracker_->Begin(next);
+      began_any_ = true;
+      Send(request);
+      return;
+    } catch (const InputError& e) {
+      Reject("feature frame", e.what());  // outside the rig, out of order: the next one is tried
+    }
+  }
+}
+
+size_t PoseSolverService::OnSpin() {
+  size_t n = TakeEach(io_->rig, "rig", [&](const msg::RigDescription& rig) { OnRig(rig); });
+  n += TakeEach(io_->fix, "fix", [&](const msg::PoseStamped& fix) {
+    const geometry::Rigid3d pose(fix.pose.orientation, fix.pose.position);
+    if (began_any_) return;  // a fix only starts the vehicle
+    fix_ = pose;
+    if (tracker_) tracker_->SetInitialPose(pose);
+  });
+  n += TakeEach(io_->odometry, "odometry", [&](const msg::WheelOdometry& m) {
+    if (m.vehicle_id != options_.vehicle) throw InputError("odometry of vehicle '" + m.vehicle_id + "'");
+    if (tracker_) {
+      tracker_->AddOdometry(m);
+    } else {
+      pending_odometry_.push_back(m);
+    }
+    odometry_end_ns_ = std::max(odometry_end_ns_.value_or(m.header.stamp_ns), m.header.stamp_ns);
+  });
+  n += TakeEach(io_->selection, "selection", [&](const msg::LandmarkSelection& m) { OnSelection(m); });
+  n += TakeEach(io_->features, "feature frame", [&](const msg::FeatureFrame& frame) {
+    if (frame.vehicle_id != options_.vehicle) throw InputError("a frame of vehicle '" + frame.vehicle_id + "'");
+    frames_.push_back(frame);
+  });
+  TryBegin();
+  return n;
+}
+
+void PoseSolverService::Tick(int64_t now_ns) {
+  if (state() != service::LifecycleState::kActive || !tracker_) return;
+  if (tracker_->iteration_open()) {
+    if (!request_sent_ns_) request_sent_ns_ = now_ns;
+    if (static_cast<double>(now_ns - *request_sent_ns_) > options_.selection_timeout_ms * 1e6) {
+      ++abandoned_;
+      Publish(tracker_->Abandon("no selection within " + std::to_string(options_.selection_timeout_ms) + " ms"));
+      TryBegin();
+    }
+    return;
+  }
+  if (frames_.empty()) return;
+  if (!waiting_since_ns_) waiting_since_ns_ = now_ns;
+  if (static_cast<double>(now_ns - *waiting_since_ns_) >= options_.input_wait_ms * 1e6) {
+    head_wait_over_ = true;
+    TryBegin();
+  }
+}
+
+}  // namespace perennial::services

@@ -1,0 +1,85 @@
+#pragma once
+// The pose solver of one vehicle (vehicle side): localization::PoseTracker bound to the vehicle's
+// topics, all in its partition vehicle/<id>.
+//
+//   in   rig (latched), fix (the GNSS fix before the first frame), odometry increments, feature
+//        frames, landmark selections (the downlink)
+//   out  localization requests (the uplink, with the feedback O_{k-1}), pose estimates
+//
+// A frame is begun once the odometry covers its stamp (the prior needs the motion up to it), or
+// once it waited input_wait_ms for it in Tick (the odometry stopped or lags); a vehicle whose
+// odometry never reported does not wait. Frames are taken in order; when more than
+// max_queued_frames wait, the oldest are dropped (counted), since a late pose is worth less than
+// a current one. An open request that got no selection within selection_timeout_ms (Tick) is
+// abandoned: the iteration counts as lost and the vehicle dead-reckons.
+//
+// Downlink accounting: every selection received is counted in payload bytes (its CDR encoding)
+// and in estimated bytes on the wire (dds::WireBytesEstimate).
+#include <deque>
+#include <optional>
+#include <string>
+
+#include "perennial/dds/topics.h"
+#include "perennial/localization/pose_tracker.h"
+#include "perennial/service/node.h"
+
+namespace perennial::services {
+
+struct PoseSolverOptions {
+  std::string vehicle;
+  double selection_timeout_ms = 1000.0;
+  double input_wait_ms = 200.0;
+  int max_queued_frames = 8;
+  localization::PoseTrackerOptions tracker;
+
+  bool Check(std::string* why) const;
+};
+
+class PoseSolverService : public service::Node {
+ public:
+  PoseSolverService(const dds::Participant& participant, const std::string& name);
+  ~PoseSolverService() override;
+
+  std::string EffectiveOptions() const override;
+  nlohmann::json Detail() const override;
+  void Tick(int64_t now_ns) override;
+
+ protected:
+  void OnConfigure(YamlFields& fields) override;
+  size_t OnSpin() override;
+
+ private:
+  struct Io;
+  void OnRig(const msg::RigDescription& rig);
+  void OnSelection(const msg::LandmarkSelection& selection);
+  void TryBegin();
+  void Send(const localization::SelectionRequest& request);
+  void Publish(const localization::IterationResult& result);
+
+  PoseSolverOptions options_;
+  std::unique_ptr<Io> io_;
+  std::optional<localization::PoseTracker> tracker_;
+  std::optional<msg::RigDescription> rig_;
+  std::optional<geometry::Rigid3d> fix_;
+  std::deque<msg::WheelOdometry> pending_odometry_;  // before the rig came
+  std::optional<int64_t> odometry_end_ns_;
+  std::deque<msg::FeatureFrame> frames_;
+  bool began_any_ = false;
+  uint64_t last_map_version_ = 0;
+  // Time-driven state (Tick): when the head frame started waiting for odometry, when the open
+  // request was sent; and the decisions Tick took for the next spin.
+  std::optional<int64_t> waiting_since_ns_;
+  std::optional<int64_t> request_sent_ns_;
+  bool head_wait_over_ = false;
+  // Counters of the status.
+  uint64_t frames_dropped_ = 0;
+  uint64_t iterations_ = 0;
+  uint64_t localized_ = 0;
+  uint64_t abandoned_ = 0;
+  uint64_t selections_ = 0;
+  uint64_t downlink_payload_bytes_ = 0;
+  uint64_t downlink_wire_bytes_ = 0;
+  uint64_t uplink_payload_bytes_ = 0;
+};
+
+}  // namespace perennial::services
