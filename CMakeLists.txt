@@ -69,6 +69,17 @@ endfunction()
 function(perennial_add_library NAME)
   cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_LINK;PRIVATE_LINK" ${ARGN})
   set(target perennial_${NAME})
+  # The layer order (PERENNIAL_LIBS) holds: a library links only libraries before it.
+  list(FIND PERENNIAL_LIBS ${NAME} own_layer)
+  foreach(dependency IN LISTS ARG_PUBLIC_LINK ARG_PRIVATE_LINK)
+    if(own_layer GREATER_EQUAL 0 AND dependency MATCHES "^perennial::(.+)$")
+      list(FIND PERENNIAL_LIBS ${CMAKE_MATCH_1} layer)
+      if(layer GREATER_EQUAL own_layer)
+        message(FATAL_ERROR "perennial::${NAME} links ${dependency}, which is not before it in "
+                            "the layer order (PERENNIAL_LIBS)")
+      endif()
+    endif()
+  endforeach()
   if(ARG_SOURCES)
     add_library(${target} STATIC ${ARG_SOURCES})
     target_include_directories(${target} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

@@ -3,6 +3,7 @@
 #   common -> geometry -> msg -> map -> eval -> io -> datasets -> features -> localization
 #     -> mapping -> summarization -> sim -> dds
 #   msg       the message types and their CDR; links common, geometry (the rig conversion), Eigen
+#             and zlib (CRC-32 of chunks) only
 #   eval      trajectories and their errors; before io because a sortie's ground truth is an
 #             eval::Trajectory and the EuRoC importer reads TUM ground truth
 #   io        MCAP recordings and sorties (msg, eval); datasets imports into recordings (io)

@@ -44,8 +44,9 @@ struct TopicSpec {
 
 // The DDS partitions of a writer's publisher or a reader's subscriber. A writer and a reader
 // match only when they share one; no names is the default partition "". A reader's names may
-// hold the wildcards '*' and '?' ("vehicle/*" matches every vehicle); a writer's may not
-// (a wildcard matches names, not another wildcard, so a wildcard writer would be unreachable).
+// hold the wildcards '*' and '?' ("vehicle/*" matches every vehicle); a writer's may not: a
+// sample goes to the partitions it names, never to every vehicle's readers by accident (and
+// DDS does not match a wildcard against another wildcard).
 struct Partitions {
   std::vector<std::string> names;
   bool empty() const { return names.empty(); }
