@@ -39,7 +39,9 @@ std::string OdometryService::EffectiveOptions() const {
   return s.str();
 }
 
-nlohmann::json OdometryService::Detail() const { return {{"vehicle", vehicle_}, {"forwarded", forwarded_}}; }
+nlohmann::json OdometryService::Detail() const {
+  return {{"vehicle", vehicle_}, {"forwarded", forwarded_}, {"restarts", restarts_}};
+}
 
 void OdometryService::Flush() {
   if (!merged_) return;
@@ -51,11 +53,18 @@ void OdometryService::Flush() {
 
 void OdometryService::OnIncrement(const msg::WheelOdometry& m) {
   if (m.vehicle_id != vehicle_) throw InputError("an increment of vehicle '" + m.vehicle_id + "'");
+  if (last_start_ns_ && m.start_stamp_ns < *last_start_ns_) {
+    // Before the previous increment began: a new stream (a replayed sortie, a restarted encoder).
+    Flush();
+    last_end_ns_.reset();
+    ++restarts_;
+  }
   if (last_end_ns_ && m.start_stamp_ns < *last_end_ns_) {
     throw InputError("an increment starting at " + std::to_string(m.start_stamp_ns) +
                      " ns overlaps the previous one, which ended at " + std::to_string(*last_end_ns_) + " ns");
   }
   last_end_ns_ = m.header.stamp_ns;
+  last_start_ns_ = m.start_stamp_ns;
   if (merged_ && (m.start_stamp_ns != merged_->header.stamp_ns ||
                   m.header.stamp_ns - merged_->start_stamp_ns > merge_ns_)) {
     Flush();

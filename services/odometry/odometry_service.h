@@ -7,7 +7,8 @@
 //   out  odometry increments (vehicle/<id>: perennial/vehicle/odometry) for the pose solver
 //
 // An increment that does not validate (NaN, a non-unit rotation, start after end), that overlaps
-// the previous one or belongs to another vehicle is rejected and counted; consecutive increments
+// the previous one or belongs to another vehicle is rejected and counted; one that starts before
+// the previous one began starts a new stream (a replayed sortie); consecutive increments
 // are merged (composed) up to `merge_ns`, so that a 50 Hz encoder stream can be sent at a lower
 // rate when the link is the bottleneck (0: forward each one).
 #include <optional>
@@ -40,6 +41,8 @@ class OdometryService : public service::Node {
   int64_t merge_ns_ = 0;
   std::unique_ptr<Io> io_;
   std::optional<int64_t> last_end_ns_;
+  std::optional<int64_t> last_start_ns_;
+  uint64_t restarts_ = 0;
   std::optional<msg::WheelOdometry> merged_;
   uint64_t forwarded_ = 0;
 };

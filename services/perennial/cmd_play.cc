@@ -119,6 +119,7 @@ class Player {
         fix.pose.position = gt->translation;
         fix.pose.orientation = gt->rotation;
         fix_.Write(fix);
+        WaitForFix(fix.header.stamp_ns);
       }
     }
     const Clock::time_point t0 = Clock::now();
@@ -136,7 +137,7 @@ class Player {
         m.vehicle_id = args_.vehicle;
         wheel_.Write(m);
       }
-      published_ns_[frame.index] = Clock::now();
+      published_ns_[frame.stamp_ns] = Clock::now();
       if (sortie.has_features) {
         msg::FeatureFrame f = frame.features;
         f.vehicle_id = args_.vehicle;
@@ -151,7 +152,7 @@ class Player {
       if (args_.step) {
         const auto deadline =
             Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(args_.timeout_s));
-        while (!estimates_.contains(frame.index)) {
+        while (!estimates_.contains(frame.stamp_ns)) {
           if (Clock::now() >= deadline) {
             throw InputError("no pose estimate for frame " + std::to_string(frame.index) + " within " +
                              std::to_string(args_.timeout_s) + " s");
@@ -172,11 +173,12 @@ class Player {
     std::vector<localization::SortieIteration> iterations;
     std::vector<double> latencies_ms;
     for (const io::SortieFrame& frame : sortie.frames) {
-      const auto it = estimates_.find(frame.index);
+      const auto it = estimates_.find(frame.stamp_ns);
       if (it == estimates_.end()) continue;
       localization::SortieIteration iteration;
       iteration.frame_index = frame.index;
       iteration.result = localization::FromMessage(it->second.estimate);
+      iteration.result.frame_index = frame.index;
       iteration.ground_truth = sortie.GroundTruthAt(frame.stamp_ns);
       iterations.push_back(std::move(iteration));
       latencies_ms.push_back(it->second.latency_ms);
@@ -197,13 +199,39 @@ class Player {
                          {"p99", FiniteOrNull(Percentile(latencies_ms, 0.99))},
                          {"max", FiniteOrNull(Percentile(latencies_ms, 1.0))}};
     doc["mode"] = args_.step ? "step" : "rate " + std::to_string(args_.rate);
+    doc["pose_solver"] = PoseSolverDetail();
     return doc;
   }
 
   const localization::SortieLocalization& run() const { return run_; }
+  // The pose solver's counters as its last status gave them.
+  const nlohmann::json& pose_solver_status() const { return pose_solver_status_; }
   void set_progress(Progress* progress) { progress_ = progress; }
 
  private:
+  // The fix starts (or restarts) the vehicle's tracker, and it travels on another topic than the
+  // frames: the first frame goes out once the pose solver has it, so that it is tracked from it.
+  void WaitForFix(int64_t stamp_ns) {
+    const auto deadline =
+        Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(args_.wait_s));
+    for (;;) {
+      if (PoseSolverDetail().value("fix_stamp_ns", int64_t{0}) == stamp_ns) return;
+      if (Clock::now() >= deadline) throw InputError("the pose solver of " + args_.vehicle + " did not take the fix");
+      status_.WaitForData(std::chrono::milliseconds(100));
+    }
+  }
+  // The newest status of this vehicle's pose solver (empty before one came).
+  nlohmann::json PoseSolverDetail() {
+    for (const msg::ServiceStatus& s : status_.Read()) {
+      if (s.service != "pose-solver") continue;
+      auto detail = nlohmann::json::parse(s.detail_json, nullptr, false);
+      if (!detail.is_discarded() && detail.value("vehicle", std::string()) == args_.vehicle) {
+        pose_solver_status_ = detail;
+      }
+    }
+    return pose_solver_status_;
+  }
+
   // The selector runs with its own options; a play that asks for others is refused rather than
   // reported under the wrong name.
   void CheckRanking(const nlohmann::json& detail) const {
@@ -224,10 +252,10 @@ class Player {
     const Clock::time_point now = Clock::now();
     for (msg::PoseEstimate& e : poses_.Take()) {
       if (e.vehicle_id != args_.vehicle) continue;
-      const auto sent = published_ns_.find(e.frame_index);
+      const auto sent = published_ns_.find(e.header.stamp_ns);
       const double latency =
           sent == published_ns_.end() ? std::nan("") : std::chrono::duration<double, std::milli>(now - sent->second).count();
-      estimates_[e.frame_index] = {std::move(e), latency};
+      estimates_[e.header.stamp_ns] = {std::move(e), latency};
     }
     for (const msg::LandmarkSelection& s : selections_.Take()) {
       if (s.vehicle_id != args_.vehicle) continue;
@@ -262,14 +290,17 @@ class Player {
   dds::Reader<msg::LandmarkSelection> selections_;
   dds::Reader<msg::ServiceStatus> status_;
   dds::Reader<msg::MapVersion> versions_;
-  std::map<size_t, Clock::time_point> published_ns_;
-  std::map<size_t, Received> estimates_;
+  // By the frame's stamp: the pose solver names its frames by stamp (a camera front-end numbers
+  // the frames it makes itself).
+  std::map<int64_t, Clock::time_point> published_ns_;
+  std::map<int64_t, Received> estimates_;
   uint64_t selections_received_ = 0;
   uint64_t downlink_bytes_ = 0;
   uint64_t downlink_wire_bytes_ = 0;
   double duration_s_ = 1.0;
   localization::SortieLocalization run_;
   Progress* progress_ = nullptr;
+  nlohmann::json pose_solver_status_ = nlohmann::json::object();
 };
 
 void Run(const PlayArgs& args) {

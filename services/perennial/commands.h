@@ -26,6 +26,7 @@ void RegisterSimulateCommands(CLI::App& app);  // perennial simulate ...
 void RegisterIngestCommands(CLI::App& app);    // perennial ingest
 void RegisterSummarizeCommands(CLI::App& app);  // perennial summarize
 void RegisterLaunchCommands(CLI::App& app);     // perennial launch
+void RegisterPlayCommands(CLI::App& app);       // perennial play
 
 // Prints a result document on stdout (pretty, with a final newline).
 void PrintJson(const nlohmann::json& doc);

@@ -26,6 +26,8 @@ int main(int argc, char** argv) {
   perennial::cli::RegisterSimulateCommands(app);
   perennial::cli::RegisterIngestCommands(app);
   perennial::cli::RegisterSummarizeCommands(app);
+  perennial::cli::RegisterLaunchCommands(app);
+  perennial::cli::RegisterPlayCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

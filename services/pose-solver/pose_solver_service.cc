@@ -113,6 +113,10 @@ nlohmann::json PoseSolverService::Detail() const {
           {"downlink_wire_bytes", downlink_wire_bytes_},
           {"uplink_payload_bytes", uplink_payload_bytes_},
           {"map_version", last_map_version_},
+          {"sorties", sorties_},
+          {"fix_stamp_ns", fix_stamp_ns_.value_or(0)},
+          {"begun_without_odometry", begun_without_odometry_},
+          {"begun_without_fix", begun_without_fix_},
           {"has_rig", rig_.has_value()}};
 }
 
@@ -124,7 +128,6 @@ void PoseSolverService::OnRig(const msg::RigDescription& rig) {
   }
   tracker_.emplace(msg::RigFromMessage(rig), options_.tracker);
   rig_ = rig;
-  if (fix_) tracker_->SetInitialPose(*fix_);
   for (const msg::WheelOdometry& m : pending_odometry_) tracker_->AddOdometry(m);
   pending_odometry_.clear();
 }
@@ -169,6 +172,23 @@ void PoseSolverService::OnSelection(const msg::LandmarkSelection& m) {
   }
 }
 
+void PoseSolverService::RestartIfEarlier(int64_t stamp_ns) {
+  if (tracker_ && tracker_->last_stamp_ns() && stamp_ns <= *tracker_->last_stamp_ns()) Restart();
+}
+
+void PoseSolverService::Restart() {
+  if (!tracker_ || !began_any_) return;
+  if (tracker_->iteration_open()) {
+    ++abandoned_;
+    Publish(tracker_->Abandon("a new sortie began"));
+  }
+  tracker_->Reset();
+  began_any_ = false;
+  odometry_end_ns_.reset();
+  odometry_silent_ = false;
+  frames_.clear();
+}
+
 void PoseSolverService::TryBegin() {
   if (!tracker_ || tracker_->iteration_open()) return;
   while (static_cast<int>(frames_.size()) > options_.max_queued_frames) {
@@ -177,9 +197,23 @@ void PoseSolverService::TryBegin() {
   }
   while (!frames_.empty()) {
     const msg::FeatureFrame& frame = frames_.front();
-    const bool ready = began_any_ ? (!odometry_end_ns_ || *odometry_end_ns_ >= frame.header.stamp_ns)
-                                  : fix_.has_value();
+    // The fix of a sortie is the pose at (or just before) its first frame.
+    const bool fix_fits = fix_ && fix_stamp_ns_ && std::llabs(*fix_stamp_ns_ - frame.header.stamp_ns) <= 1'000'000'000;
+    const bool odometry_fits = !odometry_end_ns_ || odometry_silent_ || *odometry_end_ns_ >= frame.header.stamp_ns;
+    const bool ready = began_any_ ? odometry_fits : fix_fits;
     if (!ready && !head_wait_over_) return;  // wait for the odometry or the fix (Tick decides)
+    if (!ready) {
+      if (began_any_) {
+        ++begun_without_odometry_;
+        odometry_silent_ = true;
+      } else {
+        ++begun_without_fix_;
+      }
+    }
+    if (!began_any_) {
+      if (fix_fits) tracker_->SetInitialPose(*fix_);
+      ++sorties_;
+    }
     msg::FeatureFrame next = std::move(frames_.front());
     frames_.pop_front();
     waiting_since_ns_.reset();
@@ -198,13 +232,17 @@ void PoseSolverService::TryBegin() {
 size_t PoseSolverService::OnSpin() {
   size_t n = TakeEach(io_->rig, "rig", [&](const msg::RigDescription& rig) { OnRig(rig); });
   n += TakeEach(io_->fix, "fix", [&](const msg::PoseStamped& fix) {
-    const geometry::Rigid3d pose(fix.pose.orientation, fix.pose.position);
-    if (began_any_) return;  // a fix only starts the vehicle
-    fix_ = pose;
-    if (tracker_) tracker_->SetInitialPose(pose);
+    msg::Validate(fix);
+    Restart();  // a fix starts the vehicle, again if it was running
+    fix_ = geometry::Rigid3d(fix.pose.orientation, fix.pose.position);
+    fix_stamp_ns_ = fix.header.stamp_ns;
   });
   n += TakeEach(io_->odometry, "odometry", [&](const msg::WheelOdometry& m) {
     if (m.vehicle_id != options_.vehicle) throw InputError("odometry of vehicle '" + m.vehicle_id + "'");
+    // Well before the last frame: the odometry of another sortie (a replay without a fix). One
+    // second leaves room for an increment that arrives after its frame was begun.
+    RestartIfEarlier(m.start_stamp_ns + 1'000'000'000);
+    odometry_silent_ = false;
     if (tracker_) {
       tracker_->AddOdometry(m);
     } else {
@@ -215,6 +253,7 @@ size_t PoseSolverService::OnSpin() {
   n += TakeEach(io_->selection, "selection", [&](const msg::LandmarkSelection& m) { OnSelection(m); });
   n += TakeEach(io_->features, "feature frame", [&](const msg::FeatureFrame& frame) {
     if (frame.vehicle_id != options_.vehicle) throw InputError("a frame of vehicle '" + frame.vehicle_id + "'");
+    RestartIfEarlier(frame.header.stamp_ns);
     frames_.push_back(frame);
   });
   TryBegin();

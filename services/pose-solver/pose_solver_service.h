@@ -28,7 +28,7 @@ namespace perennial::services {
 struct PoseSolverOptions {
   std::string vehicle;
   double selection_timeout_ms = 1000.0;
-  double input_wait_ms = 200.0;
+  double input_wait_ms = 1000.0;
   int max_queued_frames = 8;
   localization::PoseTrackerOptions tracker;
 
@@ -53,6 +53,9 @@ class PoseSolverService : public service::Node {
   void OnRig(const msg::RigDescription& rig);
   void OnSelection(const msg::LandmarkSelection& selection);
   void TryBegin();
+  // A new sortie when `stamp_ns` is not after the last frame begun.
+  void RestartIfEarlier(int64_t stamp_ns);
+  void Restart();
   void Send(const localization::SelectionRequest& request);
   void Publish(const localization::IterationResult& result);
 
@@ -71,6 +74,11 @@ class PoseSolverService : public service::Node {
   std::optional<int64_t> waiting_since_ns_;
   std::optional<int64_t> request_sent_ns_;
   bool head_wait_over_ = false;
+  bool odometry_silent_ = false;
+  std::optional<int64_t> fix_stamp_ns_;
+  uint64_t sorties_ = 0;
+  uint64_t begun_without_odometry_ = 0;
+  uint64_t begun_without_fix_ = 0;
   // Counters of the status.
   uint64_t frames_dropped_ = 0;
   uint64_t iterations_ = 0;

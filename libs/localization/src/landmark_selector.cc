@@ -174,7 +174,17 @@ Selection LandmarkSelector::Select(const std::string& vehicle, const SelectionRe
     throw InputError(where + ": request ids must increase (the last was " + std::to_string(last_id) + ")");
   }
   VehicleState& state = StateOf(vehicle);
-  ApplyFeedback(state, request);  // throws before anything changed
+  if (state.last_request_id > 0 && request.stamp_ns < state.last_stamp_ns) {
+    // Time went backwards: the vehicle started another sortie (a replay). Its ranking starts
+    // afresh, as every sortie's does offline; the request ids go on.
+    state.ranker = Ranker(classes_, options_.ranker);
+    state.selection.clear();
+    state.selection_request_id = 0;
+    if (request.feedback_request_id != 0) ++state.stats.feedback_dropped;
+  } else {
+    ApplyFeedback(state, request);  // throws before anything changed
+  }
+  state.last_stamp_ns = request.stamp_ns;
   state.last_request_id = request.request_id;
   ++state.stats.requests;
 

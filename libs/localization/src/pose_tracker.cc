@@ -110,6 +110,18 @@ void PoseTracker::SetInitialPose(const geometry::Rigid3d& map_from_body) {
   last_ = map_from_body;
 }
 
+void PoseTracker::Reset() {
+  if (open_) throw InputError("pose tracker: reset while frame " + std::to_string(open_->frame.frame_index) + " is open");
+  odometry_ = OdometryIntegrator();
+  constant_velocity_.Reset();
+  last_.reset();
+  last_ns_.reset();
+  lost_in_a_row_ = 0;
+  feedback_request_id_ = 0;
+  feedback_map_version_ = 0;
+  feedback_.clear();
+}
+
 void PoseTracker::CheckFrame(const msg::FeatureFrame& frame) const {
   for (const msg::CameraFeatures& features : frame.cameras) {
     if (features.camera_index >= rig_.size()) {

@@ -135,6 +135,7 @@ class LandmarkSelector {
   struct VehicleState {
     Ranker ranker;
     uint64_t last_request_id = 0;
+    int64_t last_stamp_ns = 0;
     // The last kTrack selection, to which the next feedback refers.
     uint64_t selection_request_id = 0;
     map::MapVersion selection_version = 0;

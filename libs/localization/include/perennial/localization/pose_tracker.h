@@ -139,6 +139,11 @@ class PoseTracker {
   // dead-reckons, and the iteration counts as lost. Throws InputError when none is open.
   IterationResult Abandon(const std::string& why);
 
+  // A new sortie: forgets the pose, the odometry, the lost count and the pending feedback (the
+  // iteration must not be open: InputError); request ids go on increasing, since the selector
+  // names a vehicle's requests by them.
+  void Reset();
+
   // Begin, then Continue with `select`'s answers until the iteration is over.
   template <typename SelectFn>
   IterationResult Run(const msg::FeatureFrame& frame, SelectFn&& select) {
@@ -151,6 +156,8 @@ class PoseTracker {
   }
 
   bool iteration_open() const { return open_.has_value(); }
+  // The stamp of the last frame begun; nullopt before the first (and after Reset).
+  const std::optional<int64_t>& last_stamp_ns() const { return last_ns_; }
   // The last pose (refined, or dead-reckoned while lost); nullopt before the first fix.
   const std::optional<geometry::Rigid3d>& last_pose() const { return last_; }
   uint32_t lost_in_a_row() const { return lost_in_a_row_; }

@@ -1,0 +1,157 @@
+// The mesh end to end on loopback: the real service executables (map store, landmark selector,
+// odometry, pose solver) and `perennial play`, on the quick scenario. Each test runs its own
+// processes under a discovery tag of its own, so concurrent tests never see each other.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+
+#include "mesh_process.h"
+#include "perennial/testing/command.h"
+#include "perennial/testing/data.h"
+#include "perennial/testing/suite_set_up.h"
+
+namespace perennial {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::RunCommand;
+using testing::ServiceProcess;
+using testing::ShellQuote;
+
+std::string Bin() { return ShellQuote(testing::PerennialBin().string()); }
+
+nlohmann::json Json(const testing::CommandResult& r, const std::string& what) {
+  if (r.exit_code != 0) throw std::runtime_error(what + " failed (" + std::to_string(r.exit_code) + "): " + r.err);
+  return nlohmann::json::parse(r.out);
+}
+
+// The quick scenario and a midday map, made once for the suite.
+class Mesh : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { set_up_.Run(&Prepare); }
+  static void Prepare() {
+    dir_ = new fs::path(fs::temp_directory_path() / ("perennial_mesh_" + std::to_string(::getpid())));
+    fs::remove_all(*dir_);
+    fs::create_directories(*dir_);
+    Json(RunCommand(Bin() + " simulate --scenario quick --seed 1 --quiet --out " + ShellQuote((*dir_ / "sim").string())),
+         "simulate");
+    Json(RunCommand(Bin() + " map build --sortie " + ShellQuote(Sortie("sortie_00").string()) +
+                    " --poses ground-truth --frames ::2 --quiet --out " + ShellQuote((*dir_ / "map.db").string())),
+         "map build");
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*dir_);
+    delete dir_;
+  }
+  void SetUp() override {
+    set_up_.Check();
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    static int tests = 0;
+    tag_ = "mesh-" + std::to_string(::getpid()) + "-" + std::to_string(++tests);  // Discovery/Tag: at most 64
+    run_ = *dir_ / info->name();
+    fs::remove_all(run_);
+    fs::create_directories(run_);
+    fs::copy_file(*dir_ / "map.db", run_ / "map.db");
+  }
+  void TearDown() override {
+    // The logs of a failed test say why.
+    if (HasFailure()) {
+      for (const auto& p : processes_) std::fprintf(stderr, "---- %s\n", p->Log().c_str());
+    }
+    processes_.clear();
+  }
+
+  static fs::path Sortie(const std::string& prefix) {
+    for (const auto& e : fs::directory_iterator(*dir_ / "sim")) {
+      if (e.path().filename().string().rfind(prefix, 0) == 0) return e.path();
+    }
+    throw std::runtime_error("no simulated sortie " + prefix);
+  }
+
+  ServiceProcess& Start(const std::string& service, const std::string& name, const std::string& options) {
+    processes_.push_back(
+        std::make_unique<ServiceProcess>(testing::BinDir(), service, name, options, tag_, run_));
+    return *processes_.back();
+  }
+  // The cloud side and one vehicle's services, f_rank with sr = 0.2 as the paper.
+  void StartMesh() {
+    Start("map-store", "map-store", "map: " + (run_ / "map.db").string());
+    Start("landmark-selector", "landmark-selector", "ranking: frank\nsr: 0.2");
+    Start("odometry", "odometry-car-1", "vehicle: car-1");
+    Start("pose-solver", "pose-solver-car-1", "vehicle: car-1");
+  }
+  testing::CommandResult Play(const fs::path& sortie, const std::string& mode) {
+    return RunCommand(Bin() + " play --sortie " + ShellQuote(sortie.string()) + " --vehicle car-1 " + mode +
+                      " --quiet --wait 60 --tag " + tag_);
+  }
+  nlohmann::json Localize(const fs::path& sortie) {
+    return Json(RunCommand(Bin() + " localize --map " + ShellQuote((run_ / "map.db").string()) + " --sortie " +
+                           ShellQuote(sortie.string()) + " --ranking frank --sr 0.2 --quiet"),
+                "localize");
+  }
+
+  static testing::SuiteSetUp set_up_;
+  static fs::path* dir_;
+  std::string tag_;
+  fs::path run_;
+  std::vector<std::unique_ptr<ServiceProcess>> processes_;
+};
+testing::SuiteSetUp Mesh::set_up_;
+fs::path* Mesh::dir_ = nullptr;
+
+// The same objects (LandmarkSelector, PoseTracker) run in both, the requests and answers cross
+// DDS as exact copies (doubles and bytes), and --step waits for every pose: the poses are the
+// same bit for bit, so the metrics are equal, not close.
+TEST_F(Mesh, OnlineStepEqualsOffline) {
+  StartMesh();
+  const fs::path sortie = Sortie("sortie_01");
+  const nlohmann::json online = Json(Play(sortie, "--step"), "play");
+  const nlohmann::json offline = Localize(sortie);
+  EXPECT_EQ(online["iterations"], offline["iterations"]);
+  EXPECT_EQ(online["estimates"], offline["iterations"]);
+  EXPECT_EQ(online["localized"], offline["localized"]);
+  EXPECT_EQ(online["relocalizations"], offline["relocalizations"]);
+  EXPECT_EQ(online["rms_prior_m"].get<double>(), offline["rms_prior_m"].get<double>());
+  EXPECT_EQ(online["rms_gt_m"].get<double>(), offline["rms_gt_m"].get<double>());
+  EXPECT_EQ(online["r_sel"].get<double>(), offline["r_sel"].get<double>());
+  // Downlink accounting: every iteration received one selection, of tens of kilobytes.
+  EXPECT_EQ(online["downlink_selections"], offline["iterations"]);
+  EXPECT_GT(online["downlink_bytes_per_iteration"].get<double>(), 1000.0);
+  EXPECT_GT(online["downlink_wire_bytes"].get<double>(), online["downlink_bytes"].get<double>());
+  EXPECT_GT(online["latency_ms"]["p50"].get<double>(), 0.0);
+}
+
+// In real time nothing waits for the pose solver: a late selection or a frame dropped from the
+// queue changes a prior. The RMS may then differ a little (5 %: a few frames of the 188 with a
+// prior from one more frame of dead-reckoning), and the localized count by at most 1 %.
+TEST_F(Mesh, OnlineInRealTimeLocalizesLikeOffline) {
+  StartMesh();
+  const fs::path sortie = Sortie("sortie_01");
+  const nlohmann::json online = Json(Play(sortie, "--rate 1"), "play");
+  const nlohmann::json offline = Localize(sortie);
+  const double localized = online["localized"].get<double>(), reference = offline["localized"].get<double>();
+  EXPECT_GE(localized, 0.99 * reference);
+  EXPECT_NEAR(online["rms_gt_m"].get<double>(), offline["rms_gt_m"].get<double>(),
+              0.05 * offline["rms_gt_m"].get<double>());
+  // 12.5 Hz: the selections of 188 frames over the sortie's 15 s.
+  EXPECT_GT(online["downlink_bytes_per_s"].get<double>(), 0.0);
+}
+
+// A service killed in the middle of a run: the selector comes back (a new process, as launch
+// restarts it), gets the map again from the store, and the vehicle localizes again.
+TEST_F(Mesh, AKilledSelectorIsReplacedAndTheVehicleLocalizesAgain) {
+  StartMesh();
+  ServiceProcess& selector = *processes_[1];
+  selector.Kill();
+  Start("landmark-selector", "landmark-selector-2", "ranking: frank\nsr: 0.2");
+  const nlohmann::json online = Json(Play(Sortie("sortie_01"), "--step"), "play");
+  EXPECT_EQ(online["localized"], online["iterations"]);
+}
+
+}  // namespace
+}  // namespace perennial
