@@ -27,6 +27,7 @@ void RegisterIngestCommands(CLI::App& app);    // perennial ingest
 void RegisterSummarizeCommands(CLI::App& app);  // perennial summarize
 void RegisterLaunchCommands(CLI::App& app);     // perennial launch
 void RegisterPlayCommands(CLI::App& app);       // perennial play
+void RegisterStatusCommands(CLI::App& app);     // perennial status
 
 // Prints a result document on stdout (pretty, with a final newline).
 void PrintJson(const nlohmann::json& doc);

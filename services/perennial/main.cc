@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   perennial::cli::RegisterSummarizeCommands(app);
   perennial::cli::RegisterLaunchCommands(app);
   perennial::cli::RegisterPlayCommands(app);
+  perennial::cli::RegisterStatusCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
