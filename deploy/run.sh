@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs, builds and runs Perennial's main job on its embedded defaults, on the shared real data:
-# the most complete pipeline there is so far (the mesh replaces it once it exists):
+# the pipeline from real recordings to the service mesh:
 #   1. EuRoC V1_01 and KITTI 07 imported into recordings (MCAP: omgidl schemas, CDR messages),
 #   2. each recording described (`perennial mcap info`),
 #   3. the reference absolute pose error of the shared KITTI 00 trajectories reproduced,
@@ -9,7 +9,10 @@
 #      with appearance-based landmark selection, Omega(f_rank, 0.2),
 #   5. the map update on the same scenario: every sortie ingested in time order (rich or
 #      observation session, summarization to a budget after a rich one), then the night sortie
-#      localized again against the grown map.
+#      localized again against the grown map,
+#   6. the service mesh on loopback (perennial launch deploy/mesh/loopback.yaml) on the grown map:
+#      the afternoon and the night sortie played through it as the vehicle car-1 (perennial play
+#      --step), one line per sortie (localized, RMS, downlink, latency) and a plot (mesh.png).
 # Results go to build/main/ (PERENNIAL_OUT overrides); the data folder is PERENNIAL_DATA_DIR
 # (default ../shared/data).
 set -euo pipefail
@@ -60,5 +63,33 @@ for sortie in "$OUT"/quick/sortie_04_*.mcap; do
   "$BIN" localize --map "$OUT/quick_grown.db" --sortie "$sortie" --ranking frank --sr 0.2 --reference \
     | tee "$OUT/$(basename "$sortie" .mcap).grown.summary.json"
 done
+
+step "the mesh on loopback (deploy/mesh/loopback.yaml) on the grown map: the afternoon and the night sortie localized online, one frame at a time (perennial play --step)"
+export PERENNIAL_DDS_TAG="perennial-main-$$"   # this run's mesh only
+cp "$OUT/quick_grown.db" "$OUT/mesh_map.db"
+"$BIN" launch "$ROOT/deploy/mesh/loopback.yaml" --map "$OUT/mesh_map.db" > "$OUT/mesh_launch.jsonl" 2> "$OUT/mesh_launch.log" &
+LAUNCH_PID=$!
+trap 'kill -INT $LAUNCH_PID 2>/dev/null; wait $LAUNCH_PID 2>/dev/null' EXIT
+"$BIN" status --wait 60 --launch "$ROOT/deploy/mesh/loopback.yaml" > "$OUT/mesh_status.json"
+MESH_RUNS=()
+for sortie in "$OUT"/quick/sortie_01_*.mcap "$OUT"/quick/sortie_04_*.mcap; do
+  name=$(basename "$sortie" .mcap)
+  "$BIN" play --sortie "$sortie" --vehicle car-1 --step --quiet --out "$OUT/$name.play.json" > "$OUT/$name.play.summary.json"
+  MESH_RUNS+=("$OUT/$name.play.json")
+  "${PYTHON:-/usr/bin/python3}" - "$OUT/$name.play.summary.json" "$name" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+rms = d["rms_gt_m"]
+print("mesh %-32s localized %3d/%3d  rms_gt %s  downlink %.1f kB/s (%.1f kB/iteration)  latency p50 %.1f ms p99 %.1f ms"
+      % (sys.argv[2], d["localized"], d["iterations"], "%.4f m" % rms if rms is not None else "n/a",
+         d["downlink_bytes_per_s"] / 1e3, d["downlink_bytes_per_iteration"] / 1e3,
+         d["latency_ms"]["p50"], d["latency_ms"]["p99"]), file=sys.stderr)
+PY
+done
+"$BIN" status > "$OUT/mesh_status_after.json"
+kill -INT $LAUNCH_PID
+wait $LAUNCH_PID || true
+trap - EXIT
+"${PYTHON:-/usr/bin/python3}" "$ROOT/bench/mesh/plot_mesh.py" "$OUT/mesh.png" "${MESH_RUNS[@]}"
 echo >&2
 echo "run: results in $OUT" >&2

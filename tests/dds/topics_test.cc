@@ -46,7 +46,7 @@ TEST(TopicTable, NamesAreUniqueAndEveryClassIsAProfile) {
                               topic.name.starts_with("perennial/upload/");
     EXPECT_EQ(topic.per_vehicle, vehicle_side) << topic.name;
   }
-  EXPECT_EQ(names.size(), 19u);
+  EXPECT_EQ(names.size(), 20u);
 }
 
 TEST(TopicTable, EverySpecOfTheHeaderIsInTheTable) {

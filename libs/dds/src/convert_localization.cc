@@ -42,6 +42,7 @@ void TopicTraits<msg::LocalizationRequest>::ToC(const msg::LocalizationRequest& 
   convert::ToC(in.prior_map_from_body, &out->prior_map_from_body);
   convert::ToC(in.prior_covariance, out->prior_covariance);
   out->with_reference = in.with_reference;
+  out->sortie_start = in.sortie_start;
   out->feedback_request_id = in.feedback_request_id;
   out->feedback_map_version = in.feedback_map_version;
   Borrow(in.observed_landmarks, &out->observed_landmarks);
@@ -58,6 +59,7 @@ msg::LocalizationRequest TopicTraits<msg::LocalizationRequest>::FromC(const CTyp
   out.prior_map_from_body = convert::FromC(in.prior_map_from_body);
   out.prior_covariance = convert::FromC(in.prior_covariance);
   out.with_reference = in.with_reference;
+  out.sortie_start = in.sortie_start;
   out.feedback_request_id = in.feedback_request_id;
   out.feedback_map_version = in.feedback_map_version;
   out.observed_landmarks = Copy<std::int64_t>(in.observed_landmarks);

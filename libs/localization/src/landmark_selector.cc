@@ -174,9 +174,9 @@ Selection LandmarkSelector::Select(const std::string& vehicle, const SelectionRe
     throw InputError(where + ": request ids must increase (the last was " + std::to_string(last_id) + ")");
   }
   VehicleState& state = StateOf(vehicle);
-  if (state.last_request_id > 0 && request.stamp_ns < state.last_stamp_ns) {
-    // Time went backwards: the vehicle started another sortie (a replay). Its ranking starts
-    // afresh, as every sortie's does offline; the request ids go on.
+  if (state.last_request_id > 0 && (request.sortie_start || request.stamp_ns < state.last_stamp_ns)) {
+    // Another sortie (announced, or time went backwards: a replay). The ranking starts afresh, as
+    // every sortie's does offline; the request ids go on.
     state.ranker = Ranker(classes_, options_.ranker);
     state.selection.clear();
     state.selection_request_id = 0;

@@ -72,6 +72,7 @@ msg::LocalizationRequest ToMessage(const SelectionRequest& request, const std::s
   m.has_prior = request.prior_map_from_body.has_value();
   if (m.has_prior) m.prior_map_from_body = ToPose(*request.prior_map_from_body);
   m.with_reference = request.with_reference;
+  m.sortie_start = request.sortie_start;
   m.feedback_request_id = request.feedback_request_id;
   m.feedback_map_version = static_cast<uint64_t>(request.feedback_map_version);
   m.observed_landmarks = ToIds(request.observed);
@@ -87,6 +88,7 @@ SelectionRequest FromMessage(const msg::LocalizationRequest& m) {
   request.purpose = FromPurpose(m.purpose);
   if (m.has_prior) request.prior_map_from_body = FromPose(m.prior_map_from_body);
   request.with_reference = m.with_reference;
+  request.sortie_start = m.sortie_start;
   request.feedback_request_id = m.feedback_request_id;
   request.feedback_map_version = static_cast<map::MapVersion>(m.feedback_map_version);
   request.observed = FromIds(m.observed_landmarks);

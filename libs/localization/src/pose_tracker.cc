@@ -117,6 +117,7 @@ void PoseTracker::Reset() {
   last_.reset();
   last_ns_.reset();
   lost_in_a_row_ = 0;
+  began_ = false;
   feedback_request_id_ = 0;
   feedback_map_version_ = 0;
   feedback_.clear();
@@ -160,6 +161,8 @@ SelectionRequest PoseTracker::MakeRequest(RequestPurpose purpose) {
   request.purpose = purpose;
   request.prior_map_from_body = open_->prior;
   request.with_reference = options_.compute_reference && purpose == RequestPurpose::kTrack;
+  request.sortie_start = !began_;
+  began_ = true;
   request.feedback_request_id = feedback_request_id_;
   request.feedback_map_version = feedback_map_version_;
   request.observed = std::move(feedback_);

@@ -32,6 +32,7 @@ void Put(CdrWriter& w, const LocalizationRequest& m) {
   Put(w, m.prior_map_from_body);
   Put(w, m.prior_covariance);
   w.Write<bool>(m.with_reference);
+  w.Write<bool>(m.sortie_start);
   w.Write<std::uint64_t>(m.feedback_request_id);
   w.Write<std::uint64_t>(m.feedback_map_version);
   w.WriteSequence(m.observed_landmarks);
@@ -46,6 +47,7 @@ void Get(CdrReader& r, LocalizationRequest* m) {
   Get(r, &m->prior_map_from_body);
   Get(r, &m->prior_covariance, "LocalizationRequest.prior_covariance");
   m->with_reference = r.Read<bool>("LocalizationRequest.with_reference");
+  m->sortie_start = r.Read<bool>("LocalizationRequest.sortie_start");
   m->feedback_request_id = r.Read<std::uint64_t>("LocalizationRequest.feedback_request_id");
   m->feedback_map_version = r.Read<std::uint64_t>("LocalizationRequest.feedback_map_version");
   m->observed_landmarks = r.ReadSequence<std::int64_t>("LocalizationRequest.observed_landmarks");

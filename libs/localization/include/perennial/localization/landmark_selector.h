@@ -62,6 +62,9 @@ struct SelectionRequest {
   // Also return every candidate (the reference Omega(f_0, 1.0) of r_obs; evaluation only, it
   // multiplies what is sent by 1/sr).
   bool with_reference = false;
+  // The first request of a sortie: the vehicle's ranking starts afresh (no feedback of another
+  // sortie's light).
+  bool sortie_start = false;
   // Feedback of the previous kTrack selection: its request id (0: none), the map version it was
   // selected from, and O_{k-1}, the landmarks of that selection that were inliers (a subset of
   // it).

@@ -198,6 +198,7 @@ class PoseTracker {
   std::optional<int64_t> last_ns_;
   uint32_t lost_in_a_row_ = 0;
   uint64_t next_request_id_ = 1;
+  bool began_ = false;  // a request was sent since construction or Reset
   // O_k of the last kTrack selection, not yet sent.
   uint64_t feedback_request_id_ = 0;
   map::MapVersion feedback_map_version_ = 0;

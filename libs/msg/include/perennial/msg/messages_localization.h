@@ -62,6 +62,7 @@ struct LocalizationRequest {
   Pose prior_map_from_body;
   PoseCovariance prior_covariance = PoseCovariance::Zero();
   bool with_reference = false;
+  bool sortie_start = false;
   std::uint64_t feedback_request_id = 0;
   std::uint64_t feedback_map_version = 0;
   std::vector<std::int64_t> observed_landmarks;
