@@ -134,7 +134,7 @@ endfunction()
 
 # Layer order: each library may depend only on those before it (see libs/CMakeLists.txt).
 set(PERENNIAL_LIBS common geometry msg map eval io datasets features localization mapping
-                   summarization sim dds)
+                   summarization ingest sim dds)
 
 add_subdirectory(idl)
 add_subdirectory(libs)

@@ -2,5 +2,5 @@
 # relaxation with rounding and repair).
 perennial_add_library(summarization
   SOURCES src/problem.cc src/summarizer.cc src/cbc_backend.cc src/ipopt_backend.cc
-  PUBLIC_LINK perennial::common perennial::map
+  PUBLIC_LINK perennial::common perennial::map nlohmann_json::nlohmann_json
   PRIVATE_LINK PkgConfig::CBC PkgConfig::IPOPT)

@@ -173,7 +173,9 @@ void MapStoreService::OnCommitChunk(const msg::CommitRequest& request) {
   ++commits_applied_;
   history_.push_back(std::make_shared<const map::Map>(store_->Load()));
   while (static_cast<int>(history_.size()) > options_.history) history_.pop_front();
-  Reply(request.commit_id, true, outcome.stale, "");
+  // An applied commit is accepted; that it was computed on an older version (an observation
+  // session commutes) is not a refusal.
+  Reply(request.commit_id, true, false, "");
   PublishVersion(request.sender + ": " + request.commit_id);
 }
 

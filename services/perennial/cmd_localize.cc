@@ -49,8 +49,10 @@ void Run(const LocalizeArgs& args) {
   if (args.max_landmarks > 0) options.selector.ranker.selection.max_landmarks = args.max_landmarks;
   options.tracker.compute_reference = args.reference;
   options.initial = localization::ParseInitialPose(args.initial);
-  options.show_progress = !args.quiet;
+  ProgressPrinter progress(!args.quiet);
+  options.progress = progress.Callback();
   const localization::SortieLocalization run = localization::LocalizeSortie(map, sortie, options);
+  progress.Finish();
 
   const nlohmann::json result = LocalizationJson(run);
   if (!args.trajectory.empty()) eval::WriteTumTrajectory(std::filesystem::path(args.trajectory), run.estimate);

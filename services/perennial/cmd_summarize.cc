@@ -1,5 +1,4 @@
 // perennial summarize: the offline landmark-budget summarization of a map store.
-#include <cmath>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -44,62 +43,25 @@ void RunSummarize(const SummarizeArgs& a) {
   o.time_limit_s = a.time_limit_s;
   o.mip_gap = a.mip_gap;
   o.verbose = a.verbose;
-  o.show_progress = !a.quiet;
+  ProgressPrinter progress(!a.quiet);
+  o.progress = progress.Callback();
   std::string why;
   if (!o.Check(&why)) throw InputError(why);
 
   map::MapStore store = map::MapStore::Open(a.map, a.dry_run ? map::OpenMode::kReadOnly
                                                              : map::OpenMode::kOpenExisting);
-  const map::MapVersion version_before = store.version();
-  map::Map m = [&] {
-    Progress p("load " + a.map, 0, !a.quiet);
-    map::Map loaded = store.Load();
-    p.Finish();
-    return loaded;
-  }();
-  const summarization::SummarizationResult r = summarization::Summarize(m, o);
-  map::MapVersion version_after = version_before;
-  if (!a.dry_run && !r.removed.empty()) {
-    Progress p("remove landmarks", r.removed.size(), !a.quiet);
-    map::WriteOptions w;
-    w.progress = [&p](const map::WriteProgress& wp) {
-      if (std::string(wp.phase) == "remove") p.Update(wp.done);
-    };
-    version_after = summarization::ApplySummary(r, &store, w);
-    p.Finish();
-  }
-  nlohmann::json report = SummaryJson(r, m.landmarks().size(), version_before, version_after);
+  summarization::StoreSummaryOptions store_options;
+  store_options.apply = !a.dry_run;
+  const summarization::StoreSummary summary = summarization::SummarizeStore(store, o, store_options);
+  progress.Finish();
+  nlohmann::json report = summarization::SummaryJson(summary);
   report["map"] = a.map;
   report["min_per_vertex"] = o.problem.min_landmarks_per_vertex;
-  report["applied"] = !a.dry_run && !r.removed.empty();
+  report["applied"] = summary.applied;
   PrintJson(report);
 }
 
 }  // namespace
-
-nlohmann::json SummaryJson(const summarization::SummarizationResult& r, size_t landmarks_before,
-                           int64_t version_before, int64_t version_after) {
-  return {{"landmarks_before", landmarks_before},
-          {"budget", r.budget},
-          {"kept", r.kept.size()},
-          {"removed", r.removed.size()},
-          {"objective", FiniteOrNull(r.objective)},
-          {"score", FiniteOrNull(r.score)},
-          {"bound", FiniteOrNull(r.bound)},
-          {"gap", FiniteOrNull(r.gap)},
-          {"relaxation_objective", FiniteOrNull(r.relaxation_objective)},
-          {"seconds", r.seconds},
-          {"build_seconds", r.build_seconds},
-          {"solve_seconds", r.solve_seconds},
-          {"solver", std::string(summarization::SolverName(r.solver))},
-          {"status", std::string(summarization::StatusName(r.status))},
-          {"message", r.message},
-          {"total_slack", r.total_slack},
-          {"vertices_short", r.vertices_short},
-          {"vertices_constrained", r.vertices_constrained},
-          {"version_before", version_before},
-          {"version", version_after}};
-}
 
 void RegisterSummarizeCommands(CLI::App& app) {
   auto a = std::make_shared<SummarizeArgs>();

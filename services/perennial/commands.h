@@ -5,10 +5,10 @@
 #include <cstddef>
 #include <cstdint>
 #include <nlohmann/json.hpp>
+#include <string>
 
-namespace perennial::summarization {
-struct SummarizationResult;
-}  // namespace perennial::summarization
+#include "perennial/dds/domain.h"
+
 namespace perennial::localization {
 struct SortieLocalization;
 }  // namespace perennial::localization
@@ -28,6 +28,17 @@ void RegisterSummarizeCommands(CLI::App& app);  // perennial summarize
 void RegisterLaunchCommands(CLI::App& app);     // perennial launch
 void RegisterPlayCommands(CLI::App& app);       // perennial play
 void RegisterStatusCommands(CLI::App& app);     // perennial status
+void RegisterUploadCommands(CLI::App& app);     // perennial upload
+
+// The DDS connection of the commands that talk to the mesh (mesh_options.cc): --dds PROFILE (a
+// built-in Cyclone DDS profile), --domain-id N, --tag TAG (default $PERENNIAL_DDS_TAG).
+struct MeshArgs {
+  std::string dds_profile = "loopback";
+  uint32_t domain_id = 0;
+  std::string tag;
+};
+void AddMeshOptions(CLI::App* cmd, MeshArgs* args);
+dds::DomainOptions MeshDomainOptions(const MeshArgs& args);
 
 // Prints a result document on stdout (pretty, with a final newline).
 void PrintJson(const nlohmann::json& doc);
@@ -39,9 +50,5 @@ nlohmann::json FiniteOrNull(double value);
 // and its per-iteration records (cmd_localize.cc).
 nlohmann::json LocalizationJson(const localization::SortieLocalization& run);
 nlohmann::json LocalizationRecords(const localization::SortieLocalization& run);
-
-// The summarization report as `perennial summarize` and `perennial ingest` print it (cmd_summarize.cc).
-nlohmann::json SummaryJson(const summarization::SummarizationResult& result, size_t landmarks_before,
-                           int64_t version_before, int64_t version_after);
 
 }  // namespace perennial::cli

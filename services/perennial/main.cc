@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   perennial::cli::RegisterLaunchCommands(app);
   perennial::cli::RegisterPlayCommands(app);
   perennial::cli::RegisterStatusCommands(app);
+  perennial::cli::RegisterUploadCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -89,8 +89,7 @@ TEST(RealData, WithoutGroundTruthTheFirstFrameIsRelocalizedAndRmsGtIsUndefined) 
   io::Sortie sortie = io::ReadSortie(recording, io::ParseFrameSlice("1:40:2"));
   features::ExtractSortieFeatures(&sortie, {}, false);
   sortie.ground_truth = {};  // a recording without ground truth
-  SortieLocalizerOptions options;
-  options.show_progress = false;
+  const SortieLocalizerOptions options;
   const SortieLocalization run = LocalizeSortie(map, sortie, options);
   ASSERT_FALSE(run.iterations.empty());
   EXPECT_TRUE(run.iterations.front().result.relocalization);

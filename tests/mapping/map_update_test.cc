@@ -18,6 +18,9 @@
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
 
 #include "perennial/common/error.h"
 #include "perennial/io/recording.h"
@@ -123,11 +126,8 @@ map::Map LoadMap(const fs::path& path) {
   return map::MapStore::Open(path, map::OpenMode::kReadOnly).Load();
 }
 
-UpdateOptions QuietOptions() {
-  UpdateOptions o;
-  o.show_progress = false;
-  return o;
-}
+// Progress is reported only to a callback, which these options leave empty.
+UpdateOptions QuietOptions() { return UpdateOptions{}; }
 
 // The quick scenario, simulated once per suite; if that (or the rest of a suite's set-up) fails,
 // every test of the suite fails with its error (testing::SuiteSetUp).
@@ -203,8 +203,7 @@ class MapUpdate : public Simulated {
     s.night = UpdateMapFile(s.map_path, Sortie("sortie_04"), options);
     s.after_night = LoadMap(s.map_path);
     const io::Sortie night = io::ReadSortie(Sortie("sortie_04"), {});
-    localization::SortieLocalizerOptions localize = options.localization;
-    localize.show_progress = false;
+    const localization::SortieLocalizerOptions localize = options.localization;
     s.night_again = localization::LocalizeSortie(s.after_night, night, localize);
     std::printf("first: %zu vertices, %zu landmarks (%.1f s)\n", s.first.vertices_added, s.first.landmarks_added,
                 s.first.seconds);
@@ -561,6 +560,172 @@ TEST_F(Simulated, KeypointsOfExistingLandmarksStartNoNewTrack) {
     EXPECT_FALSE(middle.exclude[static_cast<size_t>(o.camera.value())][o.keypoint])
         << "camera " << o.camera.value() << " keypoint " << o.keypoint;
   }
+}
+
+// ---- the two phases: prepared on a snapshot, committed on the store as it is then
+
+UpdateOptions FirstFrames(const std::string& slice) {
+  UpdateOptions o = QuietOptions();
+  o.frames = io::ParseFrameSlice(slice);
+  return o;
+}
+
+// A map of the first 40 midday frames, against which the first 40 afternoon frames are covered
+// (an observation session) and the first 40 night frames are not (a rich session).
+class TwoPhase : public Simulated {
+ protected:
+  void SetUp() override {
+    Simulated::SetUp();
+    map_path_ = SmallMap(std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + ".db");
+  }
+  PreparedUpdate Prepare(const map::Map& snapshot, const std::string& sortie) const {
+    return PrepareUpdate(snapshot, Sortie(sortie), FirstFrames("0:40"));
+  }
+  fs::path map_path_;
+};
+
+TEST_F(TwoPhase, ARichSessionPreparedOnAnOldVersionIsRefusedAsStaleAndRedoneOnTheNewOne) {
+  map::MapStore store = map::MapStore::Open(map_path_, map::OpenMode::kOpenExisting);
+  const map::Map v1 = store.Load();
+  PreparedUpdate night = Prepare(v1, "sortie_04");
+  ASSERT_EQ(night.result.decision.kind, UpdateKind::kRich) << night.result.decision.reason;
+  EXPECT_EQ(night.commit.base_version, v1.version());
+  EXPECT_EQ(night.result.base_version, v1.version());
+  EXPECT_EQ(night.snapshot_landmarks, v1.landmarks().size());
+  ASSERT_TRUE(std::holds_alternative<map::RichSessionInput>(night.commit.change));
+  EXPECT_EQ(night.result.landmarks_added, std::get<map::RichSessionInput>(night.commit.change).landmarks.size());
+  EXPECT_FALSE(night.result.committed);
+
+  // Another writer commits first: the afternoon, prepared on the same version.
+  PreparedUpdate afternoon = Prepare(v1, "sortie_01");
+  ASSERT_EQ(afternoon.result.decision.kind, UpdateKind::kObservation) << afternoon.result.decision.reason;
+  const UpdateResult a = CommitUpdate(store, std::move(afternoon));
+  ASSERT_TRUE(a.committed);
+  EXPECT_FALSE(a.stale);
+  EXPECT_EQ(a.version, v1.version() + 1);
+
+  // The night's vertices, landmarks and re-observations were computed on v1: refused, not thrown.
+  const UpdateResult stale = CommitUpdate(store, std::move(night));
+  EXPECT_FALSE(stale.committed);
+  EXPECT_TRUE(stale.stale);
+  EXPECT_NE(stale.stale_reason.find("prepare it again"), std::string::npos) << stale.stale_reason;
+  EXPECT_FALSE(stale.session.valid());
+  EXPECT_EQ(stale.decision.kind, UpdateKind::kRich);
+  EXPECT_EQ(store.version(), v1.version() + 1);
+  const map::Map v2 = store.Load();
+  EXPECT_EQ(v2.landmarks().size(), v1.landmarks().size());
+  EXPECT_EQ(v2.sessions().size(), v1.sessions().size() + 1);
+
+  // Prepared again on the map as it is now, it commits.
+  const UpdateResult redone = CommitUpdate(store, Prepare(v2, "sortie_04"));
+  ASSERT_TRUE(redone.committed) << redone.stale_reason;
+  EXPECT_FALSE(redone.stale);
+  EXPECT_EQ(redone.base_version, v2.version());
+  EXPECT_EQ(redone.version, v2.version() + 1);
+  EXPECT_EQ(redone.decision.kind, UpdateKind::kRich);
+  const map::Map v3 = store.Load();
+  map::CheckInvariants(v3);
+  EXPECT_EQ(v3.landmarks().size(), v2.landmarks().size() + redone.landmarks_added);
+  EXPECT_EQ(redone.landmarks_total, v3.landmarks().size());
+  ASSERT_NE(v3.FindSession(redone.session), nullptr);
+  EXPECT_EQ(v3.FindSession(redone.session)->kind, map::SessionKind::kRich);
+}
+
+TEST_F(TwoPhase, AnObservationSessionPreparedOnAnOldVersionCommitsOnTheNewOneWithTheSameMarks) {
+  map::MapStore store = map::MapStore::Open(map_path_, map::OpenMode::kOpenExisting);
+  const map::Map v1 = store.Load();
+  PreparedUpdate afternoon = Prepare(v1, "sortie_01");
+  ASSERT_EQ(afternoon.result.decision.kind, UpdateKind::kObservation) << afternoon.result.decision.reason;
+  ASSERT_TRUE(std::holds_alternative<map::ObservationSessionInput>(afternoon.commit.change));
+  std::map<int64_t, uint32_t> prepared_marks;
+  for (const map::Mark& m : std::get<map::ObservationSessionInput>(afternoon.commit.change).marks) {
+    prepared_marks[m.landmark.value()] = m.count;
+  }
+  ASSERT_FALSE(prepared_marks.empty());
+
+  // A rich session prepared on the same version commits first and adds landmarks.
+  const UpdateResult night = CommitUpdate(store, Prepare(v1, "sortie_04"));
+  ASSERT_TRUE(night.committed) << night.stale_reason;
+  EXPECT_EQ(night.version, v1.version() + 1);
+  ASSERT_GT(night.landmarks_added, 0u);
+
+  // Marks commute with it: committed on v1 + 1, with the landmarks and counts found on v1.
+  const UpdateResult r = CommitUpdate(store, std::move(afternoon));
+  ASSERT_TRUE(r.committed) << r.stale_reason;
+  EXPECT_FALSE(r.stale);
+  EXPECT_EQ(r.base_version, v1.version());
+  EXPECT_EQ(r.version, v1.version() + 2);
+  EXPECT_EQ(r.landmarks_reobserved, prepared_marks.size());
+  const map::Map after = store.Load();
+  map::CheckInvariants(after);
+  // The total counts the night's landmarks, which the afternoon's snapshot did not hold.
+  EXPECT_EQ(r.landmarks_total, after.landmarks().size());
+  EXPECT_EQ(after.landmarks().size(), v1.landmarks().size() + night.landmarks_added);
+  std::map<int64_t, uint32_t> stored_marks;
+  for (const map::ObservationMark& m : after.marks()) {
+    if (m.session == r.session) stored_marks[m.landmark.value()] = m.count;
+  }
+  EXPECT_EQ(stored_marks, prepared_marks);
+}
+
+TEST_F(TwoPhase, AFirstSessionIsPreparedOnAnEmptySnapshot) {
+  const PreparedUpdate first = PrepareUpdate(map::Map(), Sortie("sortie_00"), FirstFrames("0:20"));
+  EXPECT_EQ(first.result.decision.kind, UpdateKind::kFirst);
+  EXPECT_EQ(first.commit.base_version, 0);
+  EXPECT_EQ(first.snapshot_landmarks, 0u);
+  const fs::path path = *dir_ / "two_phase_first.db";
+  map::MapStore store = map::MapStore::Open(path, map::OpenMode::kCreate);
+  const UpdateResult r = CommitUpdate(store, first);
+  ASSERT_TRUE(r.committed);
+  EXPECT_EQ(r.version, 1);
+  EXPECT_EQ(r.landmarks_total, store.Load().landmarks().size());
+  // Once the store has its first session, the same commit is stale: it would start a second map.
+  const UpdateResult again = CommitUpdate(store, first);
+  EXPECT_TRUE(again.stale);
+  EXPECT_EQ(store.version(), 1);
+}
+
+TEST_F(TwoPhase, ACommitOfAnotherMapOrToAReadOnlyStoreIsRefused) {
+  map::MapStore store = map::MapStore::Open(map_path_, map::OpenMode::kOpenExisting);
+  const map::Map v1 = store.Load();
+  const PreparedUpdate afternoon = PrepareUpdate(v1, Sortie("sortie_01"), FirstFrames("0:10"));
+  // Prepared on a version this store has not reached: the snapshot was of another map.
+  PreparedUpdate ahead = afternoon;
+  ahead.commit.base_version = v1.version() + 5;
+  EXPECT_THROW(CommitUpdate(store, ahead), InputError);
+  map::MapStore read_only = map::MapStore::Open(map_path_, map::OpenMode::kReadOnly);
+  EXPECT_THROW(CommitUpdate(read_only, afternoon), InputError);
+  EXPECT_EQ(store.version(), v1.version());
+}
+
+TEST_F(TwoPhase, TheUpdateReportsItsStepsToTheProgressCallback) {
+  map::MapStore store = map::MapStore::Open(map_path_, map::OpenMode::kOpenExisting);
+  struct Call {
+    std::string phase;
+    uint64_t done, total;
+  };
+  std::vector<Call> calls;
+  UpdateOptions options = FirstFrames("0:20");
+  options.progress = [&calls](std::string_view phase, uint64_t done, uint64_t total) {
+    calls.push_back({std::string(phase), done, total});
+  };
+  const UpdateResult r = UpdateMap(store, Sortie("sortie_01"), options);
+  ASSERT_TRUE(r.committed);
+  std::vector<std::string> steps;
+  for (const Call& c : calls) {
+    if (steps.empty() || steps.back() != c.phase) steps.push_back(c.phase);
+  }
+  const std::string localize = "localize " + Sortie("sortie_01").filename().string();
+  EXPECT_EQ(steps, (std::vector<std::string>{"load " + map_path_.filename().string(), localize, "commit session"}));
+  // The localization counts its 20 frames, from 0 to all of them.
+  std::vector<uint64_t> frames;
+  for (const Call& c : calls) {
+    if (c.phase != localize) continue;
+    EXPECT_EQ(c.total, 20u);
+    frames.push_back(c.done);
+  }
+  ASSERT_EQ(frames.size(), 21u);
+  for (uint64_t k = 0; k <= 20; ++k) EXPECT_EQ(frames[k], k);
 }
 
 // ---- perennial ingest

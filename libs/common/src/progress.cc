@@ -49,4 +49,29 @@ void Progress::Print(bool final_line) {
   std::fflush(stderr);
 }
 
+struct ProgressPrinter::Step {
+  std::string phase;
+  uint64_t total;
+  Progress progress;
+  Step(std::string_view name, uint64_t size) : phase(name), total(size), progress(phase, size) {}
+};
+
+ProgressPrinter::ProgressPrinter(bool enabled) : enabled_(enabled) {}
+
+ProgressPrinter::~ProgressPrinter() { Finish(); }
+
+ProgressCallback ProgressPrinter::Callback() {
+  if (!enabled_) return {};
+  return [this](std::string_view phase, uint64_t done, uint64_t total) { Report(phase, done, total); };
+}
+
+void ProgressPrinter::Finish() { step_.reset(); }
+
+void ProgressPrinter::Report(std::string_view phase, uint64_t done, uint64_t total) {
+  if (step_ == nullptr || step_->phase != phase) step_ = std::make_unique<Step>(phase, total);
+  step_->progress.Update(done);
+  // The step is over: its final line now, and a later call of the same phase is a new step.
+  if (step_->total > 0 && done >= step_->total) step_.reset();
+}
+
 }  // namespace perennial

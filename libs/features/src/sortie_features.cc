@@ -7,11 +7,14 @@
 
 namespace perennial::features {
 
-void ExtractSortieFeatures(io::Sortie* sortie, const ExtractorOptions& options, bool show_progress) {
+void ExtractSortieFeatures(io::Sortie* sortie, const ExtractorOptions& options, const ProgressCallback& progress) {
   Check(sortie != nullptr, "ExtractSortieFeatures: null sortie");
   if (sortie->has_features) return;
   FeatureExtractor extractor(options);
-  Progress progress("features " + sortie->path.filename().string(), sortie->frames.size(), show_progress);
+  const std::string phase = "features " + sortie->path.filename().string();
+  const uint64_t total = sortie->frames.size();
+  uint64_t done = 0;
+  ReportProgress(progress, phase, done, total);
   for (io::SortieFrame& frame : sortie->frames) {
     frame.features = msg::FeatureFrame{};
     frame.features.header.stamp_ns = frame.stamp_ns;
@@ -32,10 +35,14 @@ void ExtractSortieFeatures(io::Sortie* sortie, const ExtractorOptions& options, 
     frame.images.clear();
     frame.images.shrink_to_fit();
     frame.image_cameras.clear();
-    progress.Advance();
+    ReportProgress(progress, phase, ++done, total);
   }
-  progress.Finish();
   sortie->has_features = true;
+}
+
+void ExtractSortieFeatures(io::Sortie* sortie, const ExtractorOptions& options, bool show_progress) {
+  ProgressPrinter printer(show_progress);
+  ExtractSortieFeatures(sortie, options, printer.Callback());
 }
 
 }  // namespace perennial::features

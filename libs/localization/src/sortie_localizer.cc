@@ -121,7 +121,8 @@ SortieLocalization LocalizeSortie(const map::Map& map, const io::Sortie& sortie,
   std::vector<SortieIteration> iterations;
   iterations.reserve(sortie.frames.size());
   size_t next_odometry = 0;
-  Progress progress("localize " + sortie.path.filename().string(), sortie.frames.size(), options.show_progress);
+  const std::string phase = "localize " + sortie.path.filename().string();
+  ReportProgress(options.progress, phase, 0, sortie.frames.size());
   for (size_t k = 0; k < sortie.frames.size(); ++k) {
     const io::SortieFrame& frame = sortie.frames[k];
     SortieIteration it;
@@ -138,9 +139,8 @@ SortieLocalization LocalizeSortie(const map::Map& map, const io::Sortie& sortie,
     }
     it.result = tracker.Run(frame.features, select);
     iterations.push_back(std::move(it));
-    progress.Advance();
+    ReportProgress(options.progress, phase, k + 1, sortie.frames.size());
   }
-  progress.Finish();
   return SummarizeIterations(std::move(iterations));
 }
 

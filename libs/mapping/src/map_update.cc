@@ -11,7 +11,6 @@
 #include <variant>
 
 #include "perennial/common/error.h"
-#include "perennial/common/progress.h"
 #include "perennial/features/sortie_features.h"
 #include "perennial/io/sortie.h"
 #include "perennial/localization/prior.h"
@@ -34,12 +33,6 @@ std::string Fixed(double v, int digits = 3) {
   std::snprintf(buffer, sizeof(buffer), "%.*f", digits, v);
   return buffer;
 }
-
-// A session ready to commit.
-struct Prepared {
-  UpdateResult result;
-  std::variant<map::RichSessionInput, map::ObservationSessionInput> input;
-};
 
 // map_from_body of every frame of the localized sortie, nullopt for frames that cannot be placed:
 // the loop's pose (refined, or dead-reckoned once it had one), and for the frames before its first
@@ -115,12 +108,8 @@ map::RichSessionInput BuildFromReference(const io::Sortie& sortie, const std::fi
   const auto start = Clock::now();
   const std::string name = SessionName(path, options);
   const std::vector<Keyframe> keyframes = GroundTruthKeyframes(sortie);
-  SessionBuild build;
-  {
-    Progress progress("build session " + name, 0, options.show_progress);
-    build = BuildSession(sortie.rig, keyframes, name, options.session);
-    progress.Finish();
-  }
+  ReportProgress(options.progress, "build session " + name, 0, 0);
+  SessionBuild build = BuildSession(sortie.rig, keyframes, name, options.session);
   if (build.input.landmarks.empty()) {
     throw InputError(path.string() + ": no landmark could be triangulated from " + std::to_string(keyframes.size()) +
                      " frames");
@@ -134,8 +123,8 @@ map::RichSessionInput BuildFromReference(const io::Sortie& sortie, const std::fi
 }
 
 // The first session: ground-truth poses, nothing to localize against.
-Prepared PrepareFirst(const io::Sortie& sortie, const std::filesystem::path& path, const UpdateOptions& options) {
-  Prepared p;
+PreparedUpdate PrepareFirst(const io::Sortie& sortie, const std::filesystem::path& path, const UpdateOptions& options) {
+  PreparedUpdate p;
   UpdateResult& result = p.result;
   result.decision.kind = UpdateKind::kFirst;
   result.decision.rms_prior_m = std::numeric_limits<double>::quiet_NaN();
@@ -144,18 +133,18 @@ Prepared PrepareFirst(const io::Sortie& sortie, const std::filesystem::path& pat
   result.decision.threshold_m = options.threshold_m;
   result.decision.min_localized_fraction = options.min_localized_fraction;
   result.decision.reason = "first session: the map has no session yet; posed by the sortie's ground truth";
-  p.input = BuildFromReference(sortie, path, options, &result);
+  p.commit.change = BuildFromReference(sortie, path, options, &result);
   return p;
 }
 
-Prepared PrepareUpdate(const map::Map& map, io::Sortie& sortie, const std::filesystem::path& path,
-                       const UpdateOptions& options) {
-  Prepared p;
+PreparedUpdate PrepareLocalized(const map::Map& map, io::Sortie& sortie, const std::filesystem::path& path,
+                                const UpdateOptions& options) {
+  PreparedUpdate p;
   UpdateResult& result = p.result;
   const std::string name = SessionName(path, options);
   auto start = Clock::now();
   localization::SortieLocalizerOptions localization = options.localization;
-  localization.show_progress = options.show_progress;
+  localization.progress = options.progress;
   const localization::SortieLocalization run = localization::LocalizeSortie(map, sortie, localization);
   result.localize_seconds = Seconds(start);
   result.decision = Decide(run, options);
@@ -171,7 +160,7 @@ Prepared PrepareUpdate(const map::Map& map, io::Sortie& sortie, const std::files
     result.landmarks_reobserved = input.marks.size();
     AddRigCondition(sortie, &input.session);
     input.session.decision = result.decision.ToJson();
-    p.input = std::move(input);
+    p.commit.change = std::move(input);
     return p;
   }
 
@@ -190,7 +179,7 @@ Prepared PrepareUpdate(const map::Map& map, io::Sortie& sortie, const std::files
     result.decision.reason += "; no frame localized: posed by the sortie's reference trajectory";
     map::RichSessionInput input = BuildFromReference(sortie, path, options, &result);
     result.vertices_rms_gt_before_m = result.vertices_rms_gt_m = VerticesRmsGt(sortie, input.vertices);
-    p.input = std::move(input);
+    p.commit.change = std::move(input);
     return p;
   }
   const std::vector<std::optional<geometry::Rigid3d>> poses = FramePoses(run, sortie);
@@ -232,23 +221,16 @@ Prepared PrepareUpdate(const map::Map& map, io::Sortie& sortie, const std::files
     result.decision.reason += "; no frame localized and no reference trajectory over all its frames: placed by "
                               "odometry from the first frame's prior alone, so its landmarks carry the odometry's drift";
   }
-  SessionBuild build;
-  {
-    Progress progress("build session " + name, 0, options.show_progress);
-    build = BuildSession(sortie.rig, keyframes, name, options.session);
-    progress.Finish();
-  }
+  ReportProgress(options.progress, "build session " + name, 0, 0);
+  SessionBuild build = BuildSession(sortie.rig, keyframes, name, options.session);
   result.build = build.stats;
   map::RichSessionInput& input = build.input;
   input.observations.insert(input.observations.end(), existing.begin(), existing.end());
   result.build_seconds = Seconds(start);
   result.vertices_rms_gt_before_m = VerticesRmsGt(sortie, input.vertices);
-  {
-    Progress progress("adjust session " + name, 0, options.show_progress);
-    result.adjustment = AdjustSession(sortie.rig, map, sortie.odometry, options.adjustment, &input);
-    RecheckSession(sortie.rig, map, options.session.triangulation, &input, &result.adjustment);
-    progress.Finish();
-  }
+  ReportProgress(options.progress, "adjust session " + name, 0, 0);
+  result.adjustment = AdjustSession(sortie.rig, map, sortie.odometry, options.adjustment, &input);
+  RecheckSession(sortie.rig, map, options.session.triangulation, &input, &result.adjustment);
   result.vertices_rms_gt_m = VerticesRmsGt(sortie, input.vertices);
   if (input.landmarks.empty()) {
     throw InputError(path.string() + ": the map does not cover this sortie (" + result.decision.reason +
@@ -257,47 +239,21 @@ Prepared PrepareUpdate(const map::Map& map, io::Sortie& sortie, const std::files
   }
   AddRigCondition(sortie, &input.session);
   input.session.decision = result.decision.ToJson();
-  p.input = std::move(input);
+  p.commit.change = std::move(input);
   return p;
 }
 
-Prepared Prepare(const map::Map& map, const std::filesystem::path& path, const UpdateOptions& options) {
-  std::string why;
-  if (!options.Check(&why)) throw InputError("map update options: " + why);
-  io::Sortie sortie = io::ReadSortie(path, options.frames);
-  const bool first = map.sessions().empty();
-  // Before the features are extracted: a sortie of a rig the map does not know is refused at once.
-  if (!first) localization::CheckSortieRig(map, sortie);
-  features::ExtractSortieFeatures(&sortie, options.extractor, options.show_progress);
-  return first ? PrepareFirst(sortie, path, options) : PrepareUpdate(map, sortie, path, options);
-}
-
-void Commit(map::MapStore& store, Prepared& prepared, bool show_progress) {
-  UpdateResult& result = prepared.result;
-  const auto start = Clock::now();
-  Progress progress("commit session", 0, show_progress);
-  map::WriteOptions write;
-  write.progress = [&progress](const map::WriteProgress& w) { progress.Update(w.done); };
-  if (auto* rich = std::get_if<map::RichSessionInput>(&prepared.input)) {
-    const map::RichSessionIds ids = store.AddRichSession(*rich, write);
-    result.session = ids.session;
-    result.version = ids.version;
-    result.vertices_added = rich->vertices.size();
-    result.landmarks_added = rich->landmarks.size();
-    result.observations_added = rich->observations.size();
-    std::set<int64_t> reobserved;
-    for (const map::NewObservation& o : rich->observations) {
-      if (!o.landmark.is_new()) reobserved.insert(o.landmark.existing_id().value());
-    }
-    result.landmarks_reobserved = reobserved.size();
-  } else {
-    const auto& observation = std::get<map::ObservationSessionInput>(prepared.input);
-    const map::ObservationSessionIds ids = store.AddObservationSession(observation, write);
-    result.session = ids.session;
-    result.version = ids.version;
+// The counts of a prepared rich session (an observation session's marks are counted where they
+// are made).
+void CountRichSession(const map::RichSessionInput& rich, UpdateResult* result) {
+  result->vertices_added = rich.vertices.size();
+  result->landmarks_added = rich.landmarks.size();
+  result->observations_added = rich.observations.size();
+  std::set<int64_t> reobserved;
+  for (const map::NewObservation& o : rich.observations) {
+    if (!o.landmark.is_new()) reobserved.insert(o.landmark.existing_id().value());
   }
-  progress.Finish();
-  result.commit_seconds = Seconds(start);
+  result->landmarks_reobserved = reobserved.size();
 }
 
 }  // namespace
@@ -393,21 +349,70 @@ UpdateDecision Decide(const localization::SortieLocalization& localization, cons
   return d;
 }
 
+PreparedUpdate PrepareUpdate(const map::Map& snapshot, const std::filesystem::path& path,
+                             const UpdateOptions& options) {
+  const auto start = Clock::now();
+  std::string why;
+  if (!options.Check(&why)) throw InputError("map update options: " + why);
+  io::Sortie sortie = io::ReadSortie(path, options.frames);
+  const bool first = snapshot.sessions().empty();
+  // Before the features are extracted: a sortie of a rig the map does not know is refused at once.
+  if (!first) localization::CheckSortieRig(snapshot, sortie);
+  features::ExtractSortieFeatures(&sortie, options.extractor, options.progress);
+  PreparedUpdate p = first ? PrepareFirst(sortie, path, options) : PrepareLocalized(snapshot, sortie, path, options);
+  p.commit.base_version = snapshot.version();
+  p.snapshot_landmarks = snapshot.landmarks().size();
+  p.result.base_version = snapshot.version();
+  if (const auto* rich = std::get_if<map::RichSessionInput>(&p.commit.change)) CountRichSession(*rich, &p.result);
+  p.result.seconds = Seconds(start);
+  return p;
+}
+
+UpdateResult CompleteUpdate(PreparedUpdate prepared, const map::CommitOutcome& outcome, size_t landmarks_total) {
+  UpdateResult& result = prepared.result;
+  if (!outcome.applied && !outcome.stale) throw InputError("map update: " + outcome.reason);
+  result.committed = outcome.applied;
+  if (!outcome.applied) {
+    result.stale = true;
+    result.stale_reason = outcome.reason;
+    return std::move(result);
+  }
+  result.session = outcome.session;
+  result.version = outcome.version;
+  result.landmarks_total = landmarks_total;
+  return std::move(result);
+}
+
+UpdateResult CommitUpdate(map::MapStore& store, PreparedUpdate prepared, const ProgressCallback& progress) {
+  if (store.read_only()) throw InputError("map " + store.path().string() + " is open read-only: cannot update it");
+  const auto start = Clock::now();
+  ReportProgress(progress, "commit session", 0, 0);
+  map::WriteOptions write;
+  write.progress = [&progress](const map::WriteProgress& w) { ReportProgress(progress, "commit session", w.done, 0); };
+  const map::CommitOutcome outcome = map::ApplyCommit(store, prepared.commit, write);
+  // A session adds landmarks and removes none, so on top of its own snapshot the count is known;
+  // on a map that moved on (an observation session commutes) only the store knows it.
+  size_t landmarks_total = prepared.snapshot_landmarks + prepared.result.landmarks_added;
+  if (outcome.applied && outcome.version != prepared.commit.base_version + 1) {
+    map::LoadOptions load;
+    load.check_invariants = false;
+    landmarks_total = store.Load(load).landmarks().size();
+  }
+  const double seconds = Seconds(start);
+  UpdateResult result = CompleteUpdate(std::move(prepared), outcome, landmarks_total);
+  result.commit_seconds = seconds;
+  result.seconds += seconds;
+  return result;
+}
+
 UpdateResult UpdateMap(map::MapStore& store, const std::filesystem::path& sortie, const UpdateOptions& options) {
   const auto start = Clock::now();
   if (store.read_only()) throw InputError("map " + store.path().string() + " is open read-only: cannot update it");
-  map::Map map = [&] {
-    Progress progress("load " + store.path().filename().string(), 0, options.show_progress);
-    map::Map loaded = store.Load();
-    progress.Finish();
-    return loaded;
-  }();
-  Prepared prepared = Prepare(map, sortie, options);
-  Commit(store, prepared, options.show_progress);
-  // Nothing else writes the store (it is the single writer), so the count is the loaded one plus the new.
-  prepared.result.landmarks_total = map.landmarks().size() + prepared.result.landmarks_added;
-  prepared.result.seconds = Seconds(start);
-  return prepared.result;
+  ReportProgress(options.progress, "load " + store.path().filename().string(), 0, 0);
+  const map::Map map = store.Load();
+  UpdateResult result = CommitUpdate(store, PrepareUpdate(map, sortie, options), options.progress);
+  result.seconds = Seconds(start);
+  return result;
 }
 
 UpdateResult UpdateMapFile(const std::filesystem::path& map_path, const std::filesystem::path& sortie,
@@ -417,11 +422,11 @@ UpdateResult UpdateMapFile(const std::filesystem::path& map_path, const std::fil
     return UpdateMap(store, sortie, options);
   }
   const auto start = Clock::now();
-  Prepared prepared = Prepare(map::Map(), sortie, options);
+  PreparedUpdate prepared = PrepareUpdate(map::Map(), sortie, options);
+  UpdateResult result;
   try {
     map::MapStore store = map::MapStore::Open(map_path, map::OpenMode::kCreate);
-    Commit(store, prepared, options.show_progress);
-    prepared.result.landmarks_total = prepared.result.landmarks_added;
+    result = CommitUpdate(store, std::move(prepared), options.progress);
   } catch (...) {
     // The new file holds nothing useful: leave no half-made map behind.
     std::error_code ignored;
@@ -430,8 +435,8 @@ UpdateResult UpdateMapFile(const std::filesystem::path& map_path, const std::fil
     }
     throw;
   }
-  prepared.result.seconds = Seconds(start);
-  return prepared.result;
+  result.seconds = Seconds(start);
+  return result;
 }
 
 }  // namespace perennial::mapping

@@ -96,8 +96,7 @@ SummarizationResult Summarize(const SummarizationProblem& problem,
                 " landmarks, within the budget of " + std::to_string(problem.budget) +
                 ": nothing to remove";
   } else {
-    Progress progress(std::string("summarize (") + std::string(SolverName(options.solver)) + ")",
-                      0, options.show_progress);
+    ReportProgress(options.progress, "summarize (" + std::string(SolverName(options.solver)) + ")", 0, 0);
     internal::BackendResult b;
     if (options.solver == SummarizerSolver::kCbc) {
       std::vector<uint8_t> start_selection;
@@ -126,7 +125,6 @@ SummarizationResult Summarize(const SummarizationProblem& problem,
     } else {
       b = internal::SolveWithIpopt(problem, options);
     }
-    progress.Finish();
     keep = std::move(b.keep);
     r.status = b.status;
     r.message = std::move(b.message);
@@ -185,6 +183,79 @@ std::string SummaryDescription(const SummarizationResult& r) {
                 static_cast<unsigned long long>(r.total_slack),
                 std::string(StatusName(r.status)).c_str());
   return text;
+}
+
+map::Commit RemovalCommit(const SummarizationResult& result) {
+  return {result.map_version, map::Removal{result.removed, SummaryDescription(result)}};
+}
+
+nlohmann::json SummaryJson(const SummarizationResult& r, size_t landmarks_before, map::MapVersion version_before,
+                           map::MapVersion version_after) {
+  const auto finite_or_null = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  return {{"landmarks_before", landmarks_before},
+          {"budget", r.budget},
+          {"kept", r.kept.size()},
+          {"removed", r.removed.size()},
+          {"objective", finite_or_null(r.objective)},
+          {"score", finite_or_null(r.score)},
+          {"bound", finite_or_null(r.bound)},
+          {"gap", finite_or_null(r.gap)},
+          {"relaxation_objective", finite_or_null(r.relaxation_objective)},
+          {"seconds", r.seconds},
+          {"build_seconds", r.build_seconds},
+          {"solve_seconds", r.solve_seconds},
+          {"solver", std::string(SolverName(r.solver))},
+          {"status", std::string(StatusName(r.status))},
+          {"message", r.message},
+          {"total_slack", r.total_slack},
+          {"vertices_short", r.vertices_short},
+          {"vertices_constrained", r.vertices_constrained},
+          {"version_before", version_before},
+          {"version", version_after}};
+}
+
+nlohmann::json SummaryJson(const StoreSummary& summary) {
+  return SummaryJson(summary.result, summary.landmarks_before, summary.version_before, summary.version);
+}
+
+bool StoreSummaryOptions::Check(std::string* why) const {
+  if (max_attempts >= 1) return true;
+  if (why != nullptr) *why = "max_attempts must be >= 1";
+  return false;
+}
+
+StoreSummary SummarizeStore(map::MapStore& store, const SummarizerOptions& options,
+                            const StoreSummaryOptions& store_options) {
+  RequireValid(options);
+  std::string why;
+  if (!store_options.Check(&why)) throw InputError("store summary options: " + why);
+  StoreSummary summary;
+  for (summary.attempts = 1;; ++summary.attempts) {
+    ReportProgress(options.progress, "load " + store.path().filename().string(), 0, 0);
+    const map::Map map = store.Load();
+    summary.result = Summarize(map, options);
+    summary.landmarks_before = map.landmarks().size();
+    summary.version_before = summary.version = map.version();
+    if (!store_options.apply || summary.result.removed.empty()) return summary;
+    const uint64_t total = summary.result.removed.size();
+    ReportProgress(options.progress, "remove landmarks", 0, total);
+    map::WriteOptions write;
+    write.progress = [&](const map::WriteProgress& w) {
+      if (std::string_view(w.phase) == "remove") ReportProgress(options.progress, "remove landmarks", w.done, total);
+    };
+    const map::CommitOutcome outcome = map::ApplyCommit(store, RemovalCommit(summary.result), write);
+    if (outcome.applied) {
+      ReportProgress(options.progress, "remove landmarks", total, total);
+      summary.version = outcome.version;
+      summary.applied = true;
+      return summary;
+    }
+    if (!outcome.stale) throw InputError("summarization of " + store.path().string() + ": " + outcome.reason);
+    if (summary.attempts >= store_options.max_attempts) {
+      throw Error("summarization of " + store.path().string() + ": the map moved on before each of " +
+                  std::to_string(summary.attempts) + " removals could be committed; the last: " + outcome.reason);
+    }
+  }
 }
 
 map::MapVersion ApplySummary(const SummarizationResult& result, map::MapStore* store,

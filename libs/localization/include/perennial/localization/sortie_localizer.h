@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "perennial/common/progress.h"
 #include "perennial/eval/trajectory.h"
 #include "perennial/io/sortie.h"
 #include "perennial/localization/landmark_selector.h"
@@ -39,7 +40,8 @@ struct SortieLocalizerOptions {
   LandmarkSelectorOptions selector;
   PoseTrackerOptions tracker;
   InitialPose initial = InitialPose::kGroundTruth;
-  bool show_progress = true;
+  // One step, "localize <file>", in frames (none when empty).
+  ProgressCallback progress;
 
   bool Check(std::string* why) const;
 };

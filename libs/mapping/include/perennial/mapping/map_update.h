@@ -12,20 +12,31 @@
 // The first sortie of a map that has no session yet is a rich session posed by its ground truth
 // (there is nothing to localize against).
 //
-// Every outcome is one store transaction; on any error (bad options, a rig the map was not built
-// with, an unreadable sortie, nothing to triangulate) the store is left untouched.
+// In two phases, so that the long part needs no store and several writers can share one:
+// PrepareUpdate computes the session on a snapshot of the map (a replica's, or a store's Load)
+// into a map::Commit based on the snapshot's version; CommitUpdate applies it to the store with
+// map::ApplyCommit, which checks that version inside its transaction. A rich session prepared on
+// a version the store has left is refused as stale (prepare it again on the current map); an
+// observation session commits on a later version all the same (its marks commute). UpdateMap does
+// both on one store. Every outcome is one store transaction; on any error (bad options, a rig the
+// map was not built with, an unreadable sortie, nothing to triangulate) the store is left
+// untouched.
 //
 // Summarization back to the landmark budget is not done here (the summarization library comes
-// later in the layer order): `perennial ingest` runs it after a rich session.
+// later in the layer order): the ingest library (perennial/ingest/ingest.h) runs it after a rich
+// session.
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <limits>
 #include <string>
 
+#include "perennial/common/progress.h"
 #include "perennial/features/extractor.h"
 #include "perennial/io/frame_slice.h"
 #include "perennial/localization/sortie_localizer.h"
+#include "perennial/map/commit.h"
+#include "perennial/map/map.h"
 #include "perennial/map/map_store.h"
 #include "perennial/mapping/session_builder.h"
 
@@ -83,7 +94,11 @@ struct UpdateOptions {
   io::FrameSlice frames;
   // Session name; empty: the sortie file's stem.
   std::string session_name;
-  bool show_progress = true;
+  // The steps of the update as they run (none when empty): "load <map>" (UpdateMap), "features
+  // <sortie>" (sorties with images), "localize <sortie>" (in frames; it replaces
+  // localization.progress), "build session <name>", "adjust session <name>", "commit session" (in
+  // rows written).
+  ProgressCallback progress;
 
   static localization::SortieLocalizerOptions OfflineLocalizationOptions();
 
@@ -157,6 +172,15 @@ std::string_view PlacementName(Placement placement);
 struct UpdateResult {
   UpdateDecision decision;
   Placement placement = Placement::kNone;
+  // The version of the snapshot the session was prepared on (its commit's base version).
+  map::MapVersion base_version = 0;
+  // Set by CommitUpdate: whether the store took the session, and when it did not because the map
+  // had moved on since base_version (a rich session, or an observation session that marks a
+  // landmark removed since), `stale` with the reason; prepare it again on the current map then.
+  bool committed = false;
+  bool stale = false;
+  std::string stale_reason;
+  // The new session and the map version it made (committed only).
   map::SessionId session;
   map::MapVersion version = 0;
   size_t vertices_added = 0;
@@ -166,7 +190,7 @@ struct UpdateResult {
   size_t landmarks_added = 0;
   size_t landmarks_reobserved = 0;  // existing landmarks with observations (rich) or marks (observation)
   size_t observations_added = 0;    // keypoint observations of the new session
-  size_t landmarks_total = 0;       // in the map after the update
+  size_t landmarks_total = 0;       // in the map after the update (committed only)
   SessionBuildStats build;
   AdjustmentSummary adjustment;
   // Rich sessions of sorties with ground truth: RMS of the vertex positions against it, as the
@@ -176,19 +200,50 @@ struct UpdateResult {
   double localize_seconds = 0.0;
   double build_seconds = 0.0;  // features, tracks, triangulation
   double commit_seconds = 0.0;
-  double seconds = 0.0;
+  double seconds = 0.0;  // PrepareUpdate and CommitUpdate (UpdateMap: with the load)
 };
 
-// Updates the map in `store` (opened for writing) with the sortie at `sortie`: reads it (features
-// extracted when it has images), checks its rig against the map (localization::CheckSortieRig),
-// localizes it offline, decides, and commits one session. A store without sessions gets the first
-// session from the sortie's ground truth. A rich session is posed by the localization (frames
-// where it was lost dead-reckoned from the last fix, then adjusted against the fixed map); one
-// that localized nowhere by its reference trajectory when it has one (see Placement), else by
-// odometry from the first frame's prior, which the reason then says. Throws InputError for options that do not Check, a
-// sortie that cannot be read (the reader's errors), a rig the map was not built with, a first
-// sortie without ground truth, a rich session from which no landmark can be triangulated, or a
-// rich session none of whose frames could be placed in the map; the store is untouched then.
+// A session computed on a snapshot of the map, ready to commit.
+struct PreparedUpdate {
+  // Everything but what the commit decides (committed, stale, session, version, landmarks_total,
+  // commit_seconds). Rich sessions: vertices_added, landmarks_added, landmarks_reobserved and
+  // observations_added are those of the prepared input.
+  UpdateResult result;
+  // base_version = the snapshot's version; change = the map::RichSessionInput or
+  // map::ObservationSessionInput.
+  map::Commit commit;
+  size_t snapshot_landmarks = 0;  // landmarks of the snapshot
+};
+
+// Computes the update of `snapshot` with the sortie at `sortie`, without a store: reads it
+// (features extracted when it has images), checks its rig against the map
+// (localization::CheckSortieRig), localizes it offline and decides; a snapshot without sessions
+// gets the first session from the sortie's ground truth. A rich session is posed by the
+// localization (frames where it was lost dead-reckoned from the last fix, then adjusted against
+// the fixed map); one that localized nowhere by its reference trajectory when it has one (see
+// Placement), else by odometry from the first frame's prior, which the reason then says. Throws
+// InputError for options that do not Check, a sortie that cannot be read (the reader's errors), a
+// rig the map was not built with, a first sortie without ground truth, a rich session from which
+// no landmark can be triangulated, or a rich session none of whose frames could be placed in the
+// map.
+PreparedUpdate PrepareUpdate(const map::Map& snapshot, const std::filesystem::path& sortie,
+                             const UpdateOptions& options = {});
+
+// Applies `prepared` to `store` (opened for writing) with map::ApplyCommit and completes its
+// result: committed, or stale with the reason (an expected outcome, nothing written). Throws
+// InputError for a read-only store and for a commit the store refuses at its own base version or
+// whose base version the store has not reached (the snapshot was of another map), and what the
+// store throws for errors of its file. `progress` reports the step "commit session".
+UpdateResult CommitUpdate(map::MapStore& store, PreparedUpdate prepared, const ProgressCallback& progress = {});
+
+// The result of `prepared` once the map store answered its commit with `outcome` (CommitUpdate,
+// or a map store over the mesh) and the map holds `landmarks_total` landmarks afterwards (used
+// when applied). Throws InputError for an outcome neither applied nor stale (see CommitUpdate).
+UpdateResult CompleteUpdate(PreparedUpdate prepared, const map::CommitOutcome& outcome, size_t landmarks_total);
+
+// PrepareUpdate on the map in `store` (opened for writing), then CommitUpdate: one attempt, whose
+// result is stale only when another writer committed in between. Throws what they throw; the
+// store is untouched then.
 UpdateResult UpdateMap(map::MapStore& store, const std::filesystem::path& sortie, const UpdateOptions& options = {});
 
 // The same on a map file: an existing one is opened for writing; a missing one is created, with

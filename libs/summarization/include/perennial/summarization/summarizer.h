@@ -22,12 +22,16 @@
 //
 // Every objective, slack and gap in the result is recomputed from the returned selection
 // (Evaluate), not taken from the solver, so both back-ends are measured the same way.
+#include <cstddef>
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
 #include <utility>
 #include <vector>
 
+#include "perennial/common/progress.h"
+#include "perennial/map/commit.h"
 #include "perennial/map/map.h"
 #include "perennial/map/map_store.h"
 #include "perennial/map/types.h"
@@ -74,8 +78,9 @@ struct SummarizerOptions {
   std::vector<std::pair<std::string, std::string>> cbc_parameters;
   // Let the solvers print their logs (stdout); otherwise they are silent.
   bool verbose = false;
-  // Show progress of the long steps on stderr (perennial::Progress).
-  bool show_progress = false;
+  // One step, "summarize (<solver>)" of unknown size, when the map is over budget (none when
+  // empty).
+  ProgressCallback progress;
 
   bool Check(std::string* why) const;
 };
@@ -130,5 +135,48 @@ map::MapVersion ApplySummary(const SummarizationResult& result, map::MapStore* s
 // The description ApplySummary commits, e.g. "summarize cbc budget 150000 objective -2.1e5 gap
 // 0.01%".
 std::string SummaryDescription(const SummarizationResult& result);
+
+// The removal of `result` as a commit for a map store that other writers share: based on
+// result.map_version, described by SummaryDescription; map::ApplyCommit refuses it as stale once
+// the map has moved on (summarize the current map again then). An under-budget result gives a
+// removal of nothing, which commits nothing.
+map::Commit RemovalCommit(const SummarizationResult& result);
+
+// A store's map summarized, and its removal committed.
+struct StoreSummary {
+  SummarizationResult result;  // of the attempt that committed (or of the only one)
+  size_t landmarks_before = 0;  // landmarks of the map summarized
+  map::MapVersion version_before = 0;  // its version (result.map_version)
+  // The store's version after the removal; version_before when nothing was removed or applied.
+  map::MapVersion version = 0;
+  bool applied = false;  // a removal was committed
+  int attempts = 1;      // summarizations of the map, 1 + the stale removals prepared again
+};
+
+struct StoreSummaryOptions {
+  // Commit the removal; false: a dry run (the store may then be read-only).
+  bool apply = true;
+  // How often the map is summarized when another writer's commit makes the removal stale before
+  // it is committed (each attempt on the map as it is then), >= 1.
+  int max_attempts = 3;
+
+  bool Check(std::string* why) const;
+};
+
+// Loads the map in `store`, summarizes it under `options` and commits the removal as one new
+// version (map::ApplyCommit of RemovalCommit, so a map that another writer moved in between is
+// summarized again: the removal was chosen for the map it saw). Reports the steps "load <file>",
+// the summarizer's, and "remove landmarks" (in landmarks) to options.progress. Throws InputError
+// for options that do not Check, Error when the removal was still stale after max_attempts, and
+// what the store throws.
+StoreSummary SummarizeStore(map::MapStore& store, const SummarizerOptions& options,
+                            const StoreSummaryOptions& store_options = {});
+
+// The report `perennial summarize` and `perennial ingest` print: the figures of `result` (NaN as
+// null), the map's landmarks before, and its versions before and after the removal.
+nlohmann::json SummaryJson(const SummarizationResult& result, size_t landmarks_before,
+                           map::MapVersion version_before, map::MapVersion version_after);
+// The same for a store's summary.
+nlohmann::json SummaryJson(const StoreSummary& summary);
 
 }  // namespace perennial::summarization

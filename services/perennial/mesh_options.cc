@@ -1,0 +1,23 @@
+// The DDS connection of the commands that talk to the mesh (commands.h: MeshArgs).
+#include <cstdlib>
+
+#include "commands.h"
+
+namespace perennial::cli {
+
+void AddMeshOptions(CLI::App* cmd, MeshArgs* args) {
+  cmd->add_option("--dds", args->dds_profile, "Cyclone DDS profile (loopback, vehicle, cloud)")->capture_default_str();
+  cmd->add_option("--domain-id", args->domain_id, "DDS domain id")->capture_default_str();
+  cmd->add_option("--tag", args->tag, "Discovery/Tag of the mesh (default $PERENNIAL_DDS_TAG)");
+}
+
+dds::DomainOptions MeshDomainOptions(const MeshArgs& args) {
+  dds::DomainOptions options;
+  options.domain_id = args.domain_id;
+  const char* env_tag = std::getenv("PERENNIAL_DDS_TAG");
+  options.tag = !args.tag.empty() ? args.tag : (env_tag != nullptr ? env_tag : "");
+  options.config = args.dds_profile;
+  return options;
+}
+
+}  // namespace perennial::cli

@@ -1,0 +1,392 @@
+// The ingest and summarizer services with the map store, in this process on loopback DDS (a
+// discovery tag of their own), on the simulator's quick scenario:
+//  - `perennial upload` of the five sorties prints, through the mesh, the figures `perennial
+//    ingest` computes offline (three observation sessions, the night a rich session summarized
+//    back to 9,000 landmarks);
+//  - an upload cut short resumes after the ingest restarted, from the chunks its spool kept;
+//  - a rich session prepared, and a removal solved, on a version that another writer moved on
+//    are refused by the store and prepared again (stepped: each service spins only when the test
+//    says so).
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iterator>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "ingest_service.h"
+#include "map_store_service.h"
+#include "perennial/ingest/ingest.h"
+#include "perennial/map/map_store.h"
+#include "perennial/service/commit_sender.h"
+#include "perennial/testing/command.h"
+#include "perennial/testing/data.h"
+#include "perennial/testing/suite_set_up.h"
+#include "quick_scenario.h"
+#include "summarizer_service.h"
+
+namespace perennial::services {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using testing::RunCommand;
+using testing::ShellQuote;
+using Clock = std::chrono::steady_clock;
+
+constexpr uint64_t kBudget = 9000;
+// Generous: a bound only reached by a test about to fail.
+constexpr std::chrono::seconds kPatience{120};
+
+int64_t NowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+}
+
+std::vector<uint8_t> FileBytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::vector<uint8_t>(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+template <typename NodeT>
+std::unique_ptr<NodeT> Started(const dds::Participant& participant, const std::string& name, const std::string& yaml) {
+  auto node = std::make_unique<NodeT>(participant, name);
+  std::string error;
+  if (!node->Configure(YAML::Load(yaml), name, &error)) throw std::runtime_error(name + ": " + error);
+  if (!node->Activate(&error)) throw std::runtime_error(name + ": " + error);
+  return node;
+}
+
+// The quick scenario, simulated once.
+class IngestMesh : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    set_up_.Run([] {
+      dir_ = new fs::path(fs::temp_directory_path() / ("perennial_ingest_service_" + std::to_string(::getpid())));
+      fs::remove_all(*dir_);
+      fs::create_directories(*dir_);
+      testing::SimulateQuick(*dir_ / "sim");
+    });
+  }
+  static void TearDownTestSuite() {
+    if (dir_ != nullptr) fs::remove_all(*dir_);
+    delete dir_;
+    dir_ = nullptr;
+  }
+  void SetUp() override {
+    set_up_.Check();
+    if (HasFatalFailure()) return;
+    const std::string test = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    run_ = *dir_ / test;
+    fs::create_directories(run_);
+    dds::DomainOptions options;
+    // At most 64 characters: the process and the test's index.
+    options.tag = "perennial-ingest-" + std::to_string(::getpid()) + "-" +
+                  std::to_string(::testing::UnitTest::GetInstance()->current_test_info()->line());
+    tag_ = options.tag;
+    domain_ = std::make_unique<dds::Domain>(options);
+    participant_ = std::make_unique<dds::Participant>(*domain_);
+  }
+  void TearDown() override {
+    StopThread();
+    nodes_.clear();
+    participant_.reset();
+    domain_.reset();
+  }
+
+  static std::vector<fs::path> Sorties() { return testing::SortiesInTimeOrder(*dir_ / "sim"); }
+
+  void StartStore(const fs::path& map) {
+    store_ = Add(Started<MapStoreService>(*participant_, "map-store", "map: " + map.string()));
+  }
+  void StartIngest(const std::string& extra = "") {
+    ingest_ = Add(Started<IngestService>(*participant_, "ingest",
+                                         "spool: " + (run_ / "spool").string() + "\nstatus_period_s: 0.2\n" + extra));
+  }
+  void StartSummarizer() { Add(Started<SummarizerService>(*participant_, "summarizer", "{}")); }
+  template <typename NodeT>
+  NodeT* Add(std::unique_ptr<NodeT> node) {
+    NodeT* raw = node.get();
+    nodes_.push_back(std::move(node));
+    return raw;
+  }
+  void Remove(service::Node* node) {
+    std::erase_if(nodes_, [&](const std::unique_ptr<service::Node>& n) { return n.get() == node; });
+  }
+
+  std::vector<service::Node*> All() const {
+    std::vector<service::Node*> all;
+    for (const auto& n : nodes_) all.push_back(n.get());
+    return all;
+  }
+  // Rounds of `nodes` as the runner does them (wait at most 20 ms for data on their readers and
+  // `extra`, spin, tick) until `done`; fails after kPatience.
+  void SpinUntil(const std::function<bool()>& done, std::vector<service::Node*> nodes = {},
+                 const std::vector<const dds::ReaderBase*>& extra = {}, std::chrono::seconds patience = kPatience) {
+    if (nodes.empty()) nodes = All();
+    dds::WaitSet waitset(*participant_);
+    for (service::Node* n : nodes) {
+      for (const dds::ReaderBase* r : n->readers()) waitset.Attach(*r);
+    }
+    for (const dds::ReaderBase* r : extra) waitset.Attach(*r);
+    const auto deadline = Clock::now() + patience;
+    while (!done()) {
+      ASSERT_LT(Clock::now(), deadline) << "not reached within " << patience.count() << " s";
+      waitset.Wait(std::chrono::milliseconds(20));
+      for (service::Node* n : nodes) {
+        while (n->SpinOnce() > 0) {
+        }
+        n->Tick(NowNs());
+      }
+    }
+  }
+  // The runner's loop in a thread, while a child process (perennial upload) talks to the mesh.
+  void StartThread() {
+    stop_ = false;
+    // Bounded by the commands the test runs meanwhile (their --timeout), not here.
+    thread_ = std::thread([this] { SpinUntil([this] { return stop_.load(); }, {}, {}, std::chrono::hours(1)); });
+  }
+  void StopThread() {
+    if (!thread_.joinable()) return;
+    stop_ = true;
+    thread_.join();
+  }
+  // Another writer's commit on `base`, an observation session that marks the map's first
+  // landmark, applied by the store (the only node that spins meanwhile).
+  void CommitFromAnotherWriter(const fs::path& map_path, const std::string& map_id, map::MapVersion base) {
+    service::CommitSender other(*participant_, "other-writer", 60000);
+    map::ObservationSessionInput marks;
+    marks.session.name = "another writer";
+    marks.marks.push_back({map::MapStore::Open(map_path, map::OpenMode::kReadOnly).Load().landmarks().front().id, 1});
+    other.Send(map_id, map::Commit{base, marks});
+    std::optional<msg::CommitResult> result;
+    SpinUntil(
+        [&] {
+          if (!result) result = other.Spin();
+          return result.has_value();
+        },
+        {store_}, {&other.result_reader()});
+    if (HasFatalFailure()) return;
+    ASSERT_TRUE(result->accepted) << result->reason;
+    ASSERT_EQ(result->map_version, static_cast<uint64_t>(base + 1));
+  }
+  testing::CommandResult Upload(const fs::path& sortie, const std::string& extra = "") {
+    return RunCommand(ShellQuote(testing::PerennialBin().string()) + " upload --quiet --sortie " +
+                      ShellQuote(sortie.string()) + " --vehicle car-1 --wait 30 --timeout 300 --tag " + tag_ + " " +
+                      extra);
+  }
+
+  static testing::SuiteSetUp set_up_;
+  static fs::path* dir_;
+  fs::path run_;
+  std::string tag_;
+  std::unique_ptr<dds::Domain> domain_;
+  std::unique_ptr<dds::Participant> participant_;
+  std::vector<std::unique_ptr<service::Node>> nodes_;
+  MapStoreService* store_ = nullptr;
+  IngestService* ingest_ = nullptr;
+  std::thread thread_;
+  std::atomic<bool> stop_{false};
+};
+testing::SuiteSetUp IngestMesh::set_up_;
+fs::path* IngestMesh::dir_ = nullptr;
+
+TEST_F(IngestMesh, UploadsThroughTheMeshGiveTheFiguresOfTheOfflineIngest) {
+  StartStore(run_ / "mesh.db");
+  StartIngest("budget: " + std::to_string(kBudget) + "\ntime_limit_s: 30");
+  StartSummarizer();
+  StartThread();
+  ingest::IngestOptions offline;
+  offline.budget = kBudget;
+  offline.summarization.time_limit_s = 30.0;
+  for (const fs::path& sortie : Sorties()) {
+    const auto up = Upload(sortie);
+    ASSERT_EQ(up.exit_code, 0) << up.err;
+    const json mesh = json::parse(up.out);
+    EXPECT_EQ(mesh.at("map"), "mesh");  // the map store's map id
+    const ingest::IngestResult r = ingest::IngestFile(run_ / "offline.db", sortie, offline);
+    EXPECT_EQ(testing::ReportFigures(mesh), testing::ReportFigures(ingest::IngestJson(r, ""))) << sortie;
+  }
+  StopThread();
+  const map::Map m = map::MapStore::Open(run_ / "mesh.db", map::OpenMode::kReadOnly).Load();
+  EXPECT_EQ(m.landmarks().size(), kBudget);
+  EXPECT_EQ(m.version(), 6);
+  EXPECT_EQ(m.sessions().size(), 5u);
+  // Uploaded again, a committed sortie is answered with its report and not ingested twice.
+  StartThread();
+  const auto again = Upload(Sorties().back());
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(json::parse(again.out).at("session_id"), 5);
+  StopThread();
+  EXPECT_EQ(map::MapStore::Open(run_ / "mesh.db", map::OpenMode::kReadOnly).version(), 6);
+}
+
+TEST_F(IngestMesh, AnUploadCutShortResumesAfterTheIngestRestarted) {
+  StartStore(run_ / "resume.db");
+  StartIngest();
+  StartThread();
+  // The vehicle's link drops after 100 chunks.
+  const fs::path sortie = Sorties().front();
+  const auto cut =
+      RunCommand(ShellQuote(testing::PerennialBin().string()) + " upload --sortie " + ShellQuote(sortie.string()) +
+                 " --vehicle car-1 --max-chunks 100 --wait 30 --tag " + tag_);
+  ASSERT_EQ(cut.exit_code, 0) << cut.err;
+  EXPECT_TRUE(cut.out.empty()) << cut.out;
+  // Until the ingest has written them, the chunks may still be in flight.
+  const fs::path chunks = run_ / "spool" / EscapeFileName("car-1/" + sortie.stem().string()) / "chunks";
+  const auto deadline = Clock::now() + kPatience;
+  while (!fs::exists(chunks) || std::distance(fs::directory_iterator(chunks), fs::directory_iterator()) < 100) {
+    ASSERT_LT(Clock::now(), deadline);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  // The ingest goes away (its process dies) and a new one starts on the same spool.
+  StopThread();
+  Remove(ingest_);
+  StartIngest();
+  StartThread();
+  const auto resumed =
+      RunCommand(ShellQuote(testing::PerennialBin().string()) + " upload --sortie " + ShellQuote(sortie.string()) +
+                 " --vehicle car-1 --wait 30 --timeout 300 --tag " + tag_);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  const size_t total = (FileBytes(sortie).size() + 59999) / 60000;
+  EXPECT_NE(resumed.err.find("lacks " + std::to_string(total - 100) + " of " + std::to_string(total) + " chunks"),
+            std::string::npos)
+      << resumed.err;
+  const json report = json::parse(resumed.out);
+  EXPECT_EQ(report.at("kind"), "first");
+  EXPECT_EQ(report.at("version"), 1);
+  StopThread();
+  EXPECT_EQ(map::MapStore::Open(run_ / "resume.db", map::OpenMode::kReadOnly).version(), 1);
+}
+
+// Stepped: the ingest prepares the night on version 1 while another writer has moved the store
+// to version 2 (the ingest's replica has not heard yet); the store refuses the rich session as
+// stale and the ingest prepares it again on version 2.
+TEST_F(IngestMesh, ARichSessionMadeStaleByAnotherWriterIsPreparedAgain) {
+  const fs::path map_path = run_ / "stale.db";
+  mapping::UpdateOptions first;
+  first.frames = io::ParseFrameSlice("0:40");
+  mapping::UpdateMapFile(map_path, Sorties().front(), first);
+  StartStore(map_path);
+  StartIngest();
+  SpinUntil([&] { return ingest_->Detail().at("map_version") == 1; });
+  if (HasFatalFailure()) return;
+
+  // Another writer's commit, while the ingest does not spin.
+  CommitFromAnotherWriter(map_path, "stale", 1);
+  if (HasFatalFailure()) return;
+
+  // The night's upload; only the ingest spins until its session, prepared on version 1, is sent.
+  dds::Topic<msg::SortieChunk> chunk_topic(*participant_, dds::topics::kUploadChunk);
+  dds::Topic<msg::UploadStatus> status_topic(*participant_, dds::topics::kUploadStatus);
+  dds::Writer<msg::SortieChunk> chunks(*participant_, chunk_topic, dds::VehiclePartition("car-1"));
+  dds::Reader<msg::UploadStatus> statuses(*participant_, status_topic, dds::VehiclePartition("car-1"));
+  ASSERT_TRUE(chunks.WaitForReaders(1, kPatience));
+  const std::vector<uint8_t> night = FileBytes(Sorties().back());
+  const std::vector<msg::Chunk> pieces = msg::SplitIntoChunks(night, 60000);
+  for (const msg::Chunk& piece : pieces) {
+    msg::SortieChunk c;
+    c.upload_id = "car-1/night";
+    c.vehicle_id = "car-1";
+    c.sortie_name = Sorties().back().filename().string();
+    c.chunk = piece;
+    ASSERT_TRUE(chunks.TryWrite(c));
+  }
+  SpinUntil([&] { return ingest_->Detail().at("phase") == "committing"; }, {ingest_});
+  if (HasFatalFailure()) return;
+  EXPECT_EQ(ingest_->Detail().at("map_version"), 1);
+
+  // Everyone spins: refused as stale, prepared again on version 2, committed as version 3.
+  std::optional<msg::UploadStatus> done;
+  SpinUntil(
+      [&] {
+        for (msg::UploadStatus& s : statuses.Take()) {
+          if (s.upload_id == "car-1/night" && s.state >= msg::UploadState::kCommitted) done = s;
+        }
+        return done.has_value();
+      },
+      {}, {&statuses});
+  if (HasFatalFailure()) return;
+  ASSERT_EQ(done->state, msg::UploadState::kCommitted) << done->error;
+  EXPECT_EQ(ingest_->Detail().at("stale_redone"), 1);
+  const json report = json::parse(done->result_json);
+  EXPECT_EQ(report.at("kind"), "rich");
+  EXPECT_EQ(report.at("session_version"), 3);
+  EXPECT_EQ(report.at("version"), 3);
+  EXPECT_EQ(report.at("session_id"), 3);
+  EXPECT_TRUE(report.at("summarization").is_null());
+  const map::Map m = map::MapStore::Open(map_path, map::OpenMode::kReadOnly).Load();
+  EXPECT_EQ(m.version(), 3);
+  ASSERT_EQ(m.sessions().size(), 3u);
+  EXPECT_EQ(m.sessions()[2].kind, map::SessionKind::kRich);
+  EXPECT_EQ(report.at("landmarks_total"), m.landmarks().size());
+}
+
+// Stepped: the summarizer solves on version 2 while another writer has moved the store to
+// version 3; the store refuses the removal as stale and the summarizer solves again on version 3.
+TEST_F(IngestMesh, ARemovalMadeStaleByAnotherWriterIsSolvedAgain) {
+  const fs::path map_path = run_ / "removal.db";
+  mapping::UpdateOptions options;
+  options.frames = io::ParseFrameSlice("0:40");
+  const size_t budget = mapping::UpdateMapFile(map_path, Sorties().front(), options).landmarks_total;
+  const mapping::UpdateResult night = mapping::UpdateMapFile(map_path, Sorties().back(), options);
+  ASSERT_EQ(night.version, 2);
+  ASSERT_GT(night.landmarks_total, budget);
+  StartStore(map_path);
+  SummarizerService* summarizer = Add(Started<SummarizerService>(*participant_, "summarizer", "{}"));
+  SpinUntil([&] { return summarizer->Detail().at("map_version") == 2; });
+  if (HasFatalFailure()) return;
+  CommitFromAnotherWriter(map_path, "removal", 2);
+  if (HasFatalFailure()) return;
+
+  dds::Topic<msg::SummarizeRequest> request_topic(*participant_, dds::topics::kSummarizeRequest);
+  dds::Topic<msg::SummarizeResult> result_topic(*participant_, dds::topics::kSummarizeResult);
+  dds::Writer<msg::SummarizeRequest> requests(*participant_, request_topic);
+  dds::Reader<msg::SummarizeResult> results(*participant_, result_topic);
+  ASSERT_TRUE(requests.WaitForReaders(1, kPatience));
+  msg::SummarizeRequest request;
+  request.request_id = "after-the-night";
+  request.map_id = "removal";
+  request.map_version = 2;
+  request.budget = budget;
+  request.time_limit_s = 30.0;
+  requests.Write(request);
+  SpinUntil([&] { return summarizer->Detail().at("committing") == true; }, {summarizer});
+  if (HasFatalFailure()) return;
+  EXPECT_EQ(summarizer->Detail().at("map_version"), 2);
+
+  std::optional<msg::SummarizeResult> result;
+  SpinUntil(
+      [&] {
+        for (msg::SummarizeResult& r : results.Take()) {
+          if (r.request_id == request.request_id) result = r;
+        }
+        return result.has_value();
+      },
+      {}, {&results});
+  if (HasFatalFailure()) return;
+  ASSERT_TRUE(result->ok) << result->error;
+  EXPECT_EQ(result->map_version, 4u);
+  EXPECT_EQ(summarizer->Detail().at("stale_redone"), 1);
+  const json report = json::parse(result->result_json);
+  EXPECT_EQ(report.at("version_before"), 3);
+  EXPECT_EQ(report.at("version"), 4);
+  EXPECT_EQ(report.at("kept"), budget);
+  EXPECT_EQ(report.at("landmarks_before"), night.landmarks_total);
+  const map::Map m = map::MapStore::Open(map_path, map::OpenMode::kReadOnly).Load();
+  EXPECT_EQ(m.version(), 4);
+  EXPECT_EQ(m.landmarks().size(), budget);
+}
+
+}  // namespace
+}  // namespace perennial::services

@@ -1,0 +1,42 @@
+#pragma once
+// What the ingest tests share: the quick scenario's sorties and the figures of an ingest report.
+#include <algorithm>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <vector>
+
+#include "perennial/testing/command.h"
+#include "perennial/testing/data.h"
+
+namespace perennial::testing {
+
+// `perennial simulate --scenario quick --seed 1` into `out`; throws when it fails (so that a
+// suite's set-up fails with it).
+inline void SimulateQuick(const std::filesystem::path& out) {
+  const CommandResult sim = RunCommand(ShellQuote(PerennialBin().string()) +
+                                       " simulate --scenario quick --seed 1 --quiet --out " + ShellQuote(out.string()));
+  if (sim.exit_code != 0) throw std::runtime_error("perennial simulate failed: " + sim.err);
+}
+
+// The sorties of a simulated scenario in time order (their names start with their index).
+inline std::vector<std::filesystem::path> SortiesInTimeOrder(const std::filesystem::path& dir) {
+  std::vector<std::filesystem::path> sorties;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    if (e.path().extension() == ".mcap") sorties.push_back(e.path());
+  }
+  std::sort(sorties.begin(), sorties.end());
+  return sorties;
+}
+
+// An ingest report without what differs from run to run (times) or by where it ran (the map).
+inline nlohmann::json ReportFigures(nlohmann::json report) {
+  report.erase("map");
+  report.erase("seconds");
+  if (!report.at("summarization").is_null()) {
+    for (const char* key : {"seconds", "build_seconds", "solve_seconds"}) report["summarization"].erase(key);
+  }
+  return report;
+}
+
+}  // namespace perennial::testing
