@@ -132,9 +132,7 @@ TEST_F(BadInput, EveryServiceRefusesCountsAndKeepsServing) {
   foreign.vehicle_id = "car-9";
   foreign.header.stamp_ns = 1;
   ASSERT_TRUE(features.WaitForReaders(1, std::chrono::seconds(30)));
-  for (int i = 0; i < 5; ++i) features.Write(foreign);
-  // 4. Wheel odometry with a NaN motion, written as the wire type. Streams are best effort: a
-  //    sample sent right after discovery may be lost, so each bad stream sample goes out a few times.
+  // 4. Wheel odometry with a NaN motion, written as the wire type, and the foreign frame.
   const dds::Topic<msg::WheelOdometry> wheel_topic(*participant_, dds::topics::kWheelOdometry);
   dds::Writer<msg::WheelOdometry> wheel(*participant_, wheel_topic, car);
   ASSERT_TRUE(wheel.WaitForReaders(1, std::chrono::seconds(30)));
@@ -147,7 +145,16 @@ TEST_F(BadInput, EveryServiceRefusesCountsAndKeepsServing) {
     perennial_msg_WheelOdometry sample{};
     dds::TopicTraits<msg::WheelOdometry>::ToC(m, &sample, &arena);
     sample.previous_from_current.position.y = std::numeric_limits<double>::quiet_NaN();
-    for (int i = 0; i < 5; ++i) ASSERT_GE(dds_write(wheel.handle(), &sample), 0);
+    // Best effort: a sample sent before the reader has matched this writer is dropped, so the
+    // bad stream samples go out until the services have counted them (bounded).
+    for (int attempt = 0; attempt < 60; ++attempt) {
+      ASSERT_GE(dds_write(wheel.handle(), &sample), 0);
+      features.Write(foreign);
+      const auto s = WaitForStatus(
+          [](const auto& st) { return Rejected(st, "odometry-car-1") >= 1 && Rejected(st, "pose-solver-car-1") >= 2; },
+          std::chrono::seconds(1));
+      if (Rejected(s, "odometry-car-1") >= 1 && Rejected(s, "pose-solver-car-1") >= 2) break;
+    }
   }
   // 5. A commit whose only chunk fails its checksum, and a map request for another map.
   const dds::Topic<msg::CommitRequest> commit_topic(*participant_, dds::topics::kMapCommit);
