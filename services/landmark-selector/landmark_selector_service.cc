@@ -26,7 +26,10 @@ void LandmarkSelectorService::OnConfigure(YamlFields& f) {
   if (const YAML::Node* p = f.Find("partitions")) {
     if (!p->IsSequence() || p->size() == 0) f.Fail("partitions", "must be a non-empty list of partition names");
     partitions_.clear();
-    for (const YAML::Node& n : *p) partitions_.push_back(n.as<std::string>());
+    for (const YAML::Node& n : *p) {
+      if (!n.IsScalar()) f.Fail("partitions", "must list partition names, not " + DescribeYaml(n));
+      partitions_.push_back(n.Scalar());
+    }
   }
   std::string why;
   if (!o.Check(&why)) f.Fail("options", why);

@@ -50,6 +50,15 @@ double Percentile(std::vector<double> values, double p) {
   return values[lo] + (rank - static_cast<double>(lo)) * (values[hi] - values[lo]);
 }
 
+// The downlink's topic keeps the newest selection per vehicle (a superseded one is never worth
+// sending); the player, which counts every selection, reads it with a deeper history so that one
+// taken a little late is not overwritten by the next before it is counted.
+dds::Qos CountingQos(const dds::Qos& topic_qos) {
+  dds::Qos qos = topic_qos;
+  dds_qset_history(qos.get(), DDS_HISTORY_KEEP_LAST, 256);
+  return qos;
+}
+
 // The vehicle's side of the mesh for one sortie.
 class Player {
  public:
@@ -71,7 +80,7 @@ class Player {
         features_(p, features_topic_, partition_),
         images_(p, image_topic_, partition_),
         poses_(p, pose_topic_, partition_),
-        selections_(p, selection_topic_, partition_),
+        selections_(p, selection_topic_, partition_, CountingQos(selection_topic_.qos())),
         status_(p, status_topic_),
         versions_(p, version_topic_) {}
 

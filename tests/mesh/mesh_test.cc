@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -151,6 +152,40 @@ TEST_F(Mesh, AKilledSelectorIsReplacedAndTheVehicleLocalizesAgain) {
   Start("landmark-selector", "landmark-selector-2", "ranking: frank\nsr: 0.2");
   const nlohmann::json online = Json(Play(Sortie("sortie_01"), "--step"), "play");
   EXPECT_EQ(online["localized"], online["iterations"]);
+}
+
+}  // namespace
+}  // namespace perennial
+
+namespace perennial {
+namespace {
+
+// A service with bad options says what is wrong, names the field, and exits 2 (launch then backs
+// off instead of restarting it in a loop); nothing is started.
+TEST(ServiceOptions, BadOptionsNameTheFieldAndExitWithTwo) {
+  const fs::path dir = testing::TempDir("service_options");
+  const auto run = [&](const std::string& service, const std::string& options) {
+    const fs::path file = dir / "options.yaml";
+    std::ofstream(file) << options << "\n";
+    return RunCommand(ShellQuote((testing::BinDir() / ("perennial-" + service)).string()) + " --options " +
+                      ShellQuote(file.string()) + " --tag options-" + std::to_string(::getpid()));
+  };
+  const auto unknown = run("landmark-selector", "rankin: frank");
+  EXPECT_EQ(unknown.exit_code, 2);
+  EXPECT_NE(unknown.err.find("rankin is an unknown field"), std::string::npos) << unknown.err;
+  const auto partitions = run("landmark-selector", "partitions: [{a: 1}]");
+  EXPECT_EQ(partitions.exit_code, 2);
+  EXPECT_NE(partitions.err.find("partitions must list partition names"), std::string::npos) << partitions.err;
+  const auto ratio = run("landmark-selector", "sr: 1.5");
+  EXPECT_EQ(ratio.exit_code, 2);
+  EXPECT_NE(ratio.err.find("sr = 1.5 is out of range"), std::string::npos) << ratio.err;
+  const auto vehicle = run("pose-solver", "selection_timeout_ms: 100");
+  EXPECT_EQ(vehicle.exit_code, 2);
+  EXPECT_NE(vehicle.err.find("vehicle"), std::string::npos) << vehicle.err;
+  const auto not_yaml = run("odometry", "vehicle: [unclosed");
+  EXPECT_NE(not_yaml.exit_code, 0);
+  EXPECT_NE(not_yaml.err.find("not valid YAML"), std::string::npos) << not_yaml.err;
+  fs::remove_all(dir);
 }
 
 }  // namespace

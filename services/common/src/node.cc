@@ -44,7 +44,7 @@ bool Node::Configure(const YAML::Node& options, const std::string& subject, std:
     YamlFields fields(document, "", subject);
     OnConfigure(fields);
     fields.Finish();
-  } catch (const Error& e) {
+  } catch (const std::exception& e) {  // InputError from the fields, or yaml-cpp's own
     *error = e.what();
     readers_.clear();
     return false;

@@ -154,7 +154,7 @@ int ServiceMain(int argc, char** argv, std::string_view kind, const NodeFactory&
     node->Shutdown();
     node->PublishStatus(SteadyNs());
     node.reset();
-  } catch (const Error& e) {
+  } catch (const std::exception& e) {  // perennial::Error, or a library's (DDS, SQLite, YAML)
     std::fprintf(stderr, "%s: error: %s\n", name.c_str(), e.what());
     return 1;
   }
