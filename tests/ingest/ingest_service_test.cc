@@ -104,7 +104,7 @@ class IngestMesh : public ::testing::Test {
     domain_.reset();
   }
 
-  static std::vector<fs::path> Sorties() { return testing::SortiesInTimeOrder(*dir_ / "sim"); }
+  static std::vector<fs::path> Sorties() { return testing::SortiesThroughTheFirstNight(*dir_ / "sim"); }
 
   void StartStore(const fs::path& map) {
     store_ = Add(Started<MapStoreService>(*participant_, "map-store", "map: " + map.string()));

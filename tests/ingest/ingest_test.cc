@@ -75,7 +75,7 @@ class QuickScenario : public ::testing::Test {
 
   static fs::path Sim() { return *dir_ / "sim"; }
   // The sorties in time order (their names start with their index).
-  static std::vector<fs::path> Sorties() { return testing::SortiesInTimeOrder(Sim()); }
+  static std::vector<fs::path> Sorties() { return testing::SortiesThroughTheFirstNight(Sim()); }
   // A map of the first 40 midday frames.
   static fs::path SmallMap(const std::string& name) {
     IngestOptions o = Options(std::nullopt);

@@ -29,6 +29,15 @@ inline std::vector<std::filesystem::path> SortiesInTimeOrder(const std::filesyst
   return sorties;
 }
 
+// The first five of them, midday through the first night (18:30): the sorties whose ingest the
+// tests check figure by figure. The sixth, a second night, is for localizing against their map.
+inline std::vector<std::filesystem::path> SortiesThroughTheFirstNight(const std::filesystem::path& dir) {
+  std::vector<std::filesystem::path> sorties = SortiesInTimeOrder(dir);
+  if (sorties.size() < 5) throw std::runtime_error("the quick scenario has fewer than five sorties in " + dir.string());
+  sorties.resize(5);
+  return sorties;
+}
+
 // An ingest report without what differs from run to run (times) or by where it ran (the map).
 inline nlohmann::json ReportFigures(nlohmann::json report) {
   report.erase("map");

@@ -45,7 +45,7 @@ TEST_F(SimulateCli, WritesTheQuickScenarioAndItsManifest) {
                 &out),
             0)
       << out;
-  EXPECT_NE(out.find("\"sorties\": 5"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"sorties\": 6"), std::string::npos) << out;
   EXPECT_NE(out.find("simulate quick"), std::string::npos) << "no progress line on stderr: " << out;
   EXPECT_TRUE(fs::exists(target / "manifest.json"));
 }

@@ -108,7 +108,7 @@ TEST_F(QuickScenario, SameSeedGivesIdenticalBytesAndAnotherSeedDoesNot) {
 TEST_F(QuickScenario, ManifestListsTheSortiesInOrder) {
   const nlohmann::json m = nlohmann::json::parse(ReadAll(*dir_ / "a" / "manifest.json"));
   EXPECT_EQ(m["scenario"], "quick");
-  ASSERT_EQ(m["sorties"].size(), 5u);
+  ASSERT_EQ(m["sorties"].size(), 6u);
   int64_t previous = 0;
   for (size_t i = 0; i < m["sorties"].size(); ++i) {
     const nlohmann::json& s = m["sorties"][i];

@@ -1,5 +1,7 @@
-# A tiny world for tests: a 120 m street with every landmark kind, driven five times from midday
-# into the night of one November day. Generates in about a second.
+# A tiny world for tests: a 120 m street with every landmark kind, driven six times from midday
+# into the night of one November day. The second night (19:40) did not build the map that the
+# first five sorties grow, so localizing it measures a night against a different night's landmarks.
+# Generates in about a second.
 name: quick
 description: "Test world: one short street, noon to night"
 world:
@@ -53,3 +55,4 @@ traversals:
   - {date: 2017-11-20, time: "16:45", weather: sunny}
   - {date: 2017-11-20, time: "17:15", weather: sunny}
   - {date: 2017-11-20, time: "18:30", weather: sunny}
+  - {date: 2017-11-20, time: "19:40", weather: sunny}
