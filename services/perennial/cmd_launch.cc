@@ -11,6 +11,10 @@
 //       options: {map: map.db}       # inline options, or
 //       # options_file: x.yaml       # relative to the launch file
 //
+// `--set NAME.KEY=VALUE` (repeatable) sets option KEY of the instance NAME to VALUE (read as YAML,
+// so `--set ingest.budget=9000` gives a number), over the file's options; `--map F` is `--set
+// M.map=F` for every map-store instance M.
+//
 // Each child runs as `<bin-dir>/perennial-<service> --name NAME --dds PROFILE --domain-id N --tag
 // TAG [--options FILE]` with PERENNIAL_DDS_TAG=TAG in its environment. Inline options, and options
 // that --map changed, are written to <run-dir>/<name>.yaml; an untouched options_file is passed as
@@ -52,6 +56,7 @@ constexpr const char* kDefaultTag = "perennial";
 struct LaunchArgs {
   std::string file;
   std::string map;
+  std::vector<std::string> sets;  // NAME.KEY=VALUE
   std::string tag;
   std::string bin_dir;
   std::string run_dir;
@@ -224,9 +229,35 @@ std::string ChooseTag(const LaunchArgs& a, const LaunchFile& lf) {
   return kDefaultTag;
 }
 
+// One --set: the instance, the option and its value.
+struct OptionOverride {
+  std::string name;
+  std::string key;
+  YAML::Node value;
+};
+
+OptionOverride ParseSet(const std::string& text, const LaunchFile& lf) {
+  const size_t dot = text.find('.'), eq = text.find('=');
+  if (dot == std::string::npos || eq == std::string::npos || dot == 0 || eq < dot + 2) {
+    throw InputError("--set '" + text + "' must be NAME.KEY=VALUE (NAME an instance of the launch file)");
+  }
+  OptionOverride o{text.substr(0, dot), text.substr(dot + 1, eq - dot - 1), {}};
+  const bool known = std::any_of(lf.services.begin(), lf.services.end(),
+                                 [&](const ServiceEntry& s) { return s.name == o.name; });
+  if (!known) throw InputError("--set '" + text + "': launch file " + lf.path.string() + " has no service named " + o.name);
+  try {
+    o.value = YAML::Load(text.substr(eq + 1));
+  } catch (const YAML::Exception& e) {
+    throw InputError("--set '" + text + "': the value is not valid YAML: " + e.what());
+  }
+  return o;
+}
+
 Plan MakePlan(const LaunchArgs& a, const LaunchFile& lf, const fs::path& bin_dir, const fs::path& run_dir) {
   Plan plan;
   plan.tag = ChooseTag(a, lf);
+  std::vector<OptionOverride> overrides;
+  for (const std::string& text : a.sets) overrides.push_back(ParseSet(text, lf));
   std::string missing;
   bool map_used = false;
   for (const ServiceEntry& s : lf.services) {
@@ -239,11 +270,19 @@ Plan MakePlan(const LaunchArgs& a, const LaunchFile& lf, const fs::path& bin_dir
                                      std::to_string(lf.domain_id), "--tag", plan.tag},
                             .env = {"PERENNIAL_DDS_TAG=" + plan.tag}};
     YAML::Node options = s.options.IsMap() ? YAML::Clone(s.options) : YAML::Node();
-    if (!a.map.empty() && s.service == "map-store") {
-      if (!s.options_file.empty()) options = LoadYaml(s.options_file, "options " + s.options_file);
+    // Options changed on the command line: the file's options (inline or from options_file) with
+    // those keys replaced, written for the child like inline options.
+    const auto changed = [&]() -> YAML::Node& {
+      if (!options.IsMap() && !s.options_file.empty()) options = LoadYaml(s.options_file, "options " + s.options_file);
       if (!options.IsMap()) options = YAML::Node(YAML::NodeType::Map);
-      options["map"] = fs::absolute(a.map).lexically_normal().string();
+      return options;
+    };
+    if (!a.map.empty() && s.service == "map-store") {
+      changed()["map"] = fs::absolute(a.map).lexically_normal().string();
       map_used = true;
+    }
+    for (const OptionOverride& o : overrides) {
+      if (o.name == s.name) changed()[o.key] = o.value;
     }
     if (options.IsMap()) {
       const fs::path file = run_dir / (s.name + ".yaml");
@@ -368,6 +407,9 @@ void RegisterLaunchCommands(CLI::App& app) {
       "prefixed with their names; stdout has one JSON line per start, exit and stop event");
   cmd->add_option("file", a->file, "launch file (YAML; see deploy/mesh/README.md)")->required();
   cmd->add_option("--map", a->map, "map store file: sets the `map` option of the map-store service(s)");
+  cmd->add_option("--set", a->sets,
+                  "NAME.KEY=VALUE: set option KEY of the service instance NAME (VALUE read as YAML), over the "
+                  "launch file's; repeatable");
   cmd->add_option("--tag", a->tag,
                   "DDS discovery tag of every service (default: the file's dds.tag, else $PERENNIAL_DDS_TAG, "
                   "else perennial)");

@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "child_process.h"
+#include "perennial/testing/child_process.h"
 #include "perennial/testing/command.h"
 #include "perennial/testing/data.h"
 
@@ -237,6 +237,7 @@ services:
   EXPECT_GE(killed[0].at("t_s").get<double>() - stopping[0].at("t_s").get<double>(), 1.0 - 1e-6);
 }
 
+// --map and --set change options over the file's, whether inline or in an options file.
 TEST_F(LaunchCli, MapReachesTheOptionsOfEveryMapStoreAndTagReachesEveryChild) {
   Write("opts/store.yaml", "cache_mb: 10\n");
   const fs::path file = Write("map.yaml", R"(
@@ -251,14 +252,17 @@ services:
     options: {vehicle: car-1}
 )");
   const fs::path map = dir_ / "maps" / "city.db";
-  auto launch = Start(file, {"--map", map.string(), "--tag", "t-123"});
+  auto launch = Start(file, {"--map", map.string(), "--tag", "t-123", "--set", "map-store.budget=7", "--set",
+                             "odometry.rate_hz=50"});
   ASSERT_TRUE(WaitReady(*launch, {"map-store", "map-store-2", "odometry"})) << launch->err();
   const std::string err = launch->err();
   EXPECT_TRUE(Contains(err, "[map-store] option map = " + map.string())) << err;
-  EXPECT_TRUE(Contains(err, "[map-store] option budget = 5")) << err;
+  EXPECT_TRUE(Contains(err, "[map-store] option budget = 7")) << "--set replaces the file's value\n" << err;
+  EXPECT_FALSE(Contains(err, "[map-store] option budget = 5")) << err;
   EXPECT_TRUE(Contains(err, "[map-store-2] option map = " + map.string())) << err;
   EXPECT_TRUE(Contains(err, "[map-store-2] option cache_mb = 10")) << "the options file is kept, map added\n" << err;
   EXPECT_TRUE(Contains(err, "[odometry] option vehicle = car-1")) << err;
+  EXPECT_TRUE(Contains(err, "[odometry] option rate_hz = 50")) << "--set adds a key\n" << err;
   EXPECT_FALSE(Contains(err, "[odometry] option map")) << err;
   EXPECT_EQ(Count(err, "tag: t-123 env_tag: t-123"), 3u) << "--tag beats the file's dds.tag\n" << err;
   EXPECT_TRUE(Contains(err, "[odometry] dds: loopback domain_id: 0")) << err;
@@ -339,7 +343,11 @@ INSTANTIATE_TEST_SUITE_P(
         Refusal{"BadBackoff", "restart: {initial_backoff_s: 2, max_backoff_s: 1}\nservices:\n  - name: ingest\n",
                 "bad.yaml: restart max_backoff_s = 1 must be in [initial_backoff_s = 2, 86400] s"},
         Refusal{"MapWithoutMapStore", "services:\n  - name: odometry\n    options: {started_file: STARTED}\n",
-                "has no map-store service to give it to", {"--map", "/tmp/x.db"}}),
+                "has no map-store service to give it to", {"--map", "/tmp/x.db"}},
+        Refusal{"SetOfAnUnknownInstance", "services:\n  - name: odometry\n    options: {started_file: STARTED}\n",
+                "--set 'ingest.budget=9000': launch file ", {"--set", "ingest.budget=9000"}},
+        Refusal{"SetWithoutAKey", "services:\n  - name: odometry\n    options: {started_file: STARTED}\n",
+                "--set 'odometry=3' must be NAME.KEY=VALUE", {"--set", "odometry=3"}}),
     [](const ::testing::TestParamInfo<Refusal>& param) { return std::string(param.param.test_name); });
 
 TEST_F(LaunchCli, TheMeshFilesAreValidAndTheLoopbackMeshRunsAndStops) {
