@@ -78,7 +78,9 @@ nlohmann::json MapStoreService::Detail() const {
           {"commits_refused", commits_refused_},
           {"snapshots_sent", snapshots_sent_},
           {"deltas_sent", deltas_sent_},
-          {"bytes_sent", bytes_sent_}};
+          {"bytes_sent", bytes_sent_},
+          {"transfers_queued", outgoing_.size()},
+          {"chunk_writes_deferred", chunk_writes_deferred_}};
 }
 
 void MapStoreService::PublishVersion(const std::string& change) {
@@ -116,15 +118,44 @@ void MapStoreService::Serve(const msg::MapRequest& request) {
     payload = map::EncodeSnapshot(*current);
     ++snapshots_sent_;
   }
-  const std::span<const uint8_t> bytes(reinterpret_cast<const uint8_t*>(payload.data()), payload.size());
-  const msg::ChunkSplitter splitter(bytes, options_.chunk_bytes);
-  for (uint32_t i = 0; i < splitter.count(); ++i) {
-    msg::MapChunk chunk = header;
-    chunk.data = splitter.chunk(i);
-    io_->chunks.Write(chunk);
-    CountOut();
+  // A newer request of the same replica supersedes what is still queued for it.
+  std::erase_if(outgoing_, [&](const std::unique_ptr<Outgoing>& o) { return o->header.requester == request.requester; });
+  auto out = std::make_unique<Outgoing>(Outgoing{header, std::move(payload), std::nullopt, 0});
+  out->splitter.emplace(std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(out->payload.data()), out->payload.size()),
+                        options_.chunk_bytes);
+  outgoing_.push_back(std::move(out));
+  SendQueued();
+}
+
+// Chunks leave in order, as fast as the slowest matched replica acknowledges them. A reliable
+// writer blocks on a reader that does not acknowledge (a replica that is behind, or one that died
+// and is still matched until its participant's lease runs out); after the queue's blocking time
+// the write gives up, and the transfer resumes there on the next spin or tick instead of being
+// dropped (the replica would otherwise wait its retry time for an answer that never comes).
+size_t MapStoreService::SendQueued() {
+  size_t sent = 0;
+  while (!outgoing_.empty()) {
+    Outgoing& o = *outgoing_.front();
+    while (o.next < o.splitter->count()) {
+      msg::MapChunk chunk = o.header;
+      chunk.data = o.splitter->chunk(o.next);
+      if (!io_->chunks.TryWrite(chunk)) {
+        ++chunk_writes_deferred_;
+        return sent;
+      }
+      ++o.next;
+      ++sent;
+      CountOut();
+    }
+    bytes_sent_ += o.payload.size();
+    outgoing_.pop_front();
   }
-  bytes_sent_ += payload.size();
+  return sent;
+}
+
+void MapStoreService::Tick(int64_t now_ns) {
+  Node::Tick(now_ns);
+  SendQueued();
 }
 
 void MapStoreService::Reply(const std::string& commit_id, bool accepted, bool stale, const std::string& reason) {
@@ -182,7 +213,7 @@ void MapStoreService::OnCommitChunk(const msg::CommitRequest& request) {
 size_t MapStoreService::OnSpin() {
   size_t n = TakeEach(io_->commits, "commit", [&](const msg::CommitRequest& r) { OnCommitChunk(r); });
   n += TakeEach(io_->requests, "map request", [&](const msg::MapRequest& r) { Serve(r); });
-  return n;
+  return n + SendQueued();
 }
 
 }  // namespace perennial::services

@@ -38,6 +38,8 @@ class MapStoreService : public service::Node {
 
   std::string EffectiveOptions() const override;
   nlohmann::json Detail() const override;
+  // Resumes the transfers that back-pressure held up.
+  void Tick(int64_t now_ns) override;
 
  protected:
   void OnConfigure(YamlFields& fields) override;
@@ -48,6 +50,7 @@ class MapStoreService : public service::Node {
   struct Io;
   void PublishVersion(const std::string& change);
   void Serve(const msg::MapRequest& request);
+  size_t SendQueued();
   void OnCommitChunk(const msg::CommitRequest& request);
   void Reply(const std::string& commit_id, bool accepted, bool stale, const std::string& reason);
 
@@ -62,6 +65,15 @@ class MapStoreService : public service::Node {
   uint64_t snapshots_sent_ = 0;
   uint64_t deltas_sent_ = 0;
   uint64_t bytes_sent_ = 0;
+  uint64_t chunk_writes_deferred_ = 0;
+  // Snapshots and deltas on their way to replicas, oldest first.
+  struct Outgoing {
+    msg::MapChunk header;
+    std::string payload;
+    std::optional<msg::ChunkSplitter> splitter;  // over payload
+    uint32_t next;                               // the next chunk to write
+  };
+  std::deque<std::unique_ptr<Outgoing>> outgoing_;
 };
 
 }  // namespace perennial::services
