@@ -29,6 +29,8 @@ void RegisterLaunchCommands(CLI::App& app);     // perennial launch
 void RegisterPlayCommands(CLI::App& app);       // perennial play
 void RegisterStatusCommands(CLI::App& app);     // perennial status
 void RegisterUploadCommands(CLI::App& app);     // perennial upload
+void RegisterRecordCommands(CLI::App& app);     // perennial record
+void RegisterReplayCommands(CLI::App& app);     // perennial replay
 
 // The DDS connection of the commands that talk to the mesh (mesh_options.cc): --dds PROFILE (a
 // built-in Cyclone DDS profile), --domain-id N, --tag TAG (default $PERENNIAL_DDS_TAG).

@@ -30,6 +30,8 @@ int main(int argc, char** argv) {
   perennial::cli::RegisterPlayCommands(app);
   perennial::cli::RegisterStatusCommands(app);
   perennial::cli::RegisterUploadCommands(app);
+  perennial::cli::RegisterRecordCommands(app);
+  perennial::cli::RegisterReplayCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

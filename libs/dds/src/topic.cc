@@ -176,6 +176,23 @@ void WaitSet::Attach(const ReaderBase& reader) {
            "dds_waitset_attach");
 }
 
+void WaitSet::Attach(const GuardCondition& guard) {
+  DdsCheck(dds_waitset_attach(waitset_.handle(), guard.handle(), guard.handle()), "dds_waitset_attach");
+}
+
+GuardCondition::GuardCondition(const Participant& participant)
+    : entity_(DdsCheck(dds_create_guardcondition(participant.handle()), "dds_create_guardcondition")) {}
+
+void GuardCondition::Trigger() const {
+  DdsCheck(dds_set_guardcondition(entity_.handle(), true), "dds_set_guardcondition");
+}
+
+bool GuardCondition::triggered() const {
+  bool value = false;
+  DdsCheck(dds_read_guardcondition(entity_.handle(), &value), "dds_read_guardcondition");
+  return value;
+}
+
 std::size_t WaitSet::Wait(std::chrono::nanoseconds timeout) {
   return static_cast<std::size_t>(DdsCheck(
       dds_waitset_wait(waitset_.handle(), nullptr, 0, std::max<dds_duration_t>(0, timeout.count())),

@@ -12,7 +12,8 @@ constexpr std::string_view kVehiclePrefix = "vehicle/";
 
 template <TopicType T>
 constexpr TopicInfo Info(const TopicSpec<T>& spec) {
-  return {spec.name, msg::MessageTraits<T>::kTypeName, spec.qos, spec.per_vehicle};
+  return {spec.name,        msg::MessageTraits<T>::kTypeName, spec.qos,
+          spec.per_vehicle, msg::MessageTraits<T>::kIdlFile, &TopicTraits<T>::Descriptor};
 }
 
 constexpr auto kTable = std::apply(

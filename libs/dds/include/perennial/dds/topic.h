@@ -254,12 +254,26 @@ class Writer : public WriterBase {
   }
 };
 
+// A condition the application triggers (e.g. on a signal) to wake a WaitSet. Trigger() may be
+// called from any thread.
+class GuardCondition {
+ public:
+  explicit GuardCondition(const Participant& participant);
+  void Trigger() const;
+  bool triggered() const;
+  dds_entity_t handle() const { return entity_.handle(); }
+
+ private:
+  Entity entity_;
+};
+
 // Waits on several readers at once.
 class WaitSet {
  public:
   explicit WaitSet(const Participant& participant);
   // The reader must outlive its attachment (DDS detaches a deleted reader by itself).
   void Attach(const ReaderBase& reader);
+  void Attach(const GuardCondition& guard);
   // Blocks at most `timeout`; returns how many attached readers have unread data (0: timeout).
   std::size_t Wait(std::chrono::nanoseconds timeout);
 

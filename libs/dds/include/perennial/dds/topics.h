@@ -147,6 +147,9 @@ struct TopicInfo {
   std::string_view type_name;  // msg::MessageTraits<T>::kTypeName
   std::string_view qos;
   bool per_vehicle = false;
+  std::string_view idl_file;  // msg::MessageTraits<T>::kIdlFile (its schema: msg::SchemaFor)
+  // TopicTraits<T>::Descriptor: the type, for untyped topics (serialized.h).
+  const dds_topic_descriptor_t* (*descriptor)() = nullptr;
 };
 
 // Every topic of the mesh, in the order of topics::kAllTopicSpecs.
