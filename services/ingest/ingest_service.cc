@@ -124,8 +124,11 @@ void IngestService::OnConfigure(YamlFields& f) {
 }
 
 void IngestService::OnActivate() {
-  // A restarted ingest: every vehicle learns what it holds, and whole sorties are ingested.
-  for (const std::string& id : spool_->UploadIds()) Publish(id);
+  // A restarted ingest: every vehicle learns what it holds, and whole sorties are ingested. A
+  // committed upload is confirmed only once the map is known (CheckCommitted).
+  for (const std::string& id : spool_->UploadIds()) {
+    if (spool_->Find(id)->state != msg::UploadState::kCommitted) Publish(id);
+  }
   const std::vector<std::string> ingesting = spool_->Ingesting();
   queue_.assign(ingesting.begin(), ingesting.end());
 }
@@ -172,6 +175,12 @@ void IngestService::Publish(const std::string& upload_id) {
 
 void IngestService::OnChunk(const msg::SortieChunk& chunk) {
   (void)dds::VehiclePartition(chunk.vehicle_id);  // an id no status could be published under
+  if (!committed_checked_) {
+    // Until the map is known, a chunk may belong to an upload that the spool holds as committed
+    // but the map does not: it waits (bounded; beyond, the uploader resends what the status lists).
+    if (held_.size() < kMaxHeldChunks) held_.push_back(chunk);
+    return;
+  }
   const SpooledUpload* before = spool_->Find(chunk.upload_id);
   const bool fresh = before == nullptr || before->state == msg::UploadState::kFailed;
   const bool added = spool_->Add(chunk);
@@ -186,6 +195,33 @@ void IngestService::OnChunk(const msg::SortieChunk& chunk) {
     Publish(u.upload_id);
   } else {
     dirty_[u.upload_id] = true;
+  }
+}
+
+// The spool outlives maps (a new map file, another mesh on the same spool): a committed upload is
+// answered with its report only if this map holds its session; otherwise it is reset, so that its
+// chunks start it again and the sortie is ingested into this map.
+void IngestService::CheckCommitted() {
+  const std::shared_ptr<const map::Map> map = replica_->map();
+  for (const std::string& id : spool_->UploadIds()) {
+    const SpooledUpload& u = *spool_->Find(id);
+    if (u.state != msg::UploadState::kCommitted) continue;
+    if (!u.sent_session || FindSession(*map, *u.sent_session) == nullptr) {
+      std::fprintf(stderr, "%s: upload %s was committed to another map (map %s holds no such session): it will be "
+                   "ingested again\n", name().c_str(), id.c_str(), replica_->map_id().c_str());
+      spool_->SetFailed(id, "committed to another map than " + replica_->map_id());
+    }
+    Publish(id);
+  }
+  committed_checked_ = true;
+  std::deque<msg::SortieChunk> held;
+  held.swap(held_);
+  for (const msg::SortieChunk& c : held) {
+    try {
+      OnChunk(c);
+    } catch (const std::exception& e) {
+      Reject("sortie chunk", e.what());
+    }
   }
 }
 
@@ -345,6 +381,7 @@ size_t IngestService::OnSpin() {
   } catch (const InputError& e) {
     Reject("map chunk", e.what());
   }
+  if (!committed_checked_ && replica_->map() != nullptr) CheckCommitted();
   n += TakeEach(io_->chunks, "sortie chunk", [&](const msg::SortieChunk& c) { OnChunk(c); });
   if (const std::optional<msg::CommitResult> r = commits_->Spin()) {
     ++n;

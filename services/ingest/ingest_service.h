@@ -90,6 +90,7 @@ class IngestService : public service::Node {
   void Finish(const nlohmann::json& summary, map::MapVersion version, size_t landmarks_total,
               const std::string& summary_error = "");
   void Fail(const std::string& why);
+  void CheckCommitted();
 
   IngestServiceOptions options_;
   std::unique_ptr<Io> io_;
@@ -99,6 +100,9 @@ class IngestService : public service::Node {
   std::deque<std::string> queue_;  // whole uploads waiting, in arrival order
   std::optional<Job> job_;
   std::map<std::string, bool> dirty_;  // uploads whose status changed since it was published
+  bool committed_checked_ = false;     // the spool's committed uploads checked against the map
+  static constexpr size_t kMaxHeldChunks = 2048;
+  std::deque<msg::SortieChunk> held_;  // chunks that came before that check
   int64_t now_ns_ = 0;
   int64_t next_status_ns_ = 0;
   uint64_t next_request_ = 0;

@@ -269,6 +269,33 @@ TEST_F(IngestMesh, AnUploadCutShortResumesAfterTheIngestRestarted) {
   EXPECT_EQ(map::MapStore::Open(run_ / "resume.db", map::OpenMode::kReadOnly).version(), 1);
 }
 
+// The spool outlives maps: a sortie committed to one map and uploaded again to a mesh whose store
+// holds another map (a new file) is ingested into that map, not answered with the first map's
+// report.
+TEST_F(IngestMesh, AnUploadCommittedToAnotherMapIsIngestedIntoThisOne) {
+  const fs::path sortie = Sorties().front();
+  StartStore(run_ / "first.db");
+  StartIngest();
+  StartThread();
+  const auto first = Upload(sortie);
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  EXPECT_EQ(json::parse(first.out).at("map"), "first");
+  StopThread();
+  Remove(store_);
+  Remove(ingest_);
+  StartStore(run_ / "second.db");
+  StartIngest();
+  StartThread();
+  const auto again = Upload(sortie);
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  const json report = json::parse(again.out);
+  EXPECT_EQ(report.at("map"), "second");
+  EXPECT_EQ(report.at("kind"), "first");
+  StopThread();
+  EXPECT_EQ(map::MapStore::Open(run_ / "second.db", map::OpenMode::kReadOnly).Load().sessions().size(), 1u);
+  EXPECT_EQ(map::MapStore::Open(run_ / "first.db", map::OpenMode::kReadOnly).Load().sessions().size(), 1u);
+}
+
 // Stepped: the ingest prepares the night on version 1 while another writer has moved the store
 // to version 2 (the ingest's replica has not heard yet); the store refuses the rich session as
 // stale and the ingest prepares it again on version 2.
