@@ -8,6 +8,7 @@ set -euo pipefail
 PACKAGES=(
   build-essential cmake pkg-config git ca-certificates
   cyclonedds-dev cyclonedds-tools
+  libfastrtps-dev fastddsgen
   libeigen3-dev libopencv-dev libopencv-contrib-dev libceres-dev libopengv-dev libflann-dev
   coinor-libipopt-dev coinor-libcbc-dev liblpsolve55-dev libglpk-dev
   libprotobuf-dev protobuf-compiler
