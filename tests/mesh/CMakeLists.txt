@@ -8,7 +8,8 @@ foreach(src IN LISTS MESH_TESTS)
   perennial_add_test(mesh_${name} SOURCES ${src}
     LINK perennial::dds perennial::io perennial::localization perennial_idl nlohmann_json::nlohmann_json LABELS mesh)
   add_dependencies(test_mesh_${name} perennial perennial-map-store perennial-landmark-selector
-                   perennial-pose-solver perennial-odometry)
+                   perennial-pose-solver perennial-odometry perennial-ingest perennial-summarizer
+                   perennial-camera-frontend)
 endforeach()
 
 # KITTI 07's images through the camera front-end against `perennial localize`: a real-data test
