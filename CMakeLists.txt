@@ -44,7 +44,10 @@ pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 pkg_check_modules(CBC REQUIRED IMPORTED_TARGET cbc)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
-pkg_check_modules(FLANN REQUIRED IMPORTED_TARGET flann)
+# Descriptor matching uses FLANN's LSH index as OpenCV bundles it (opencv_flann), not Debian's
+# libflann: libflann 1.9 draws its LSH hash functions from std::random_device
+# (flann/util/lsh_table.h), so two indexes of the same descriptors differ and a relocalization
+# could not be repeated; OpenCV's copy draws from cv::theRNG, which libs/features seeds.
 find_package(yaml-cpp REQUIRED)
 
 # ---- target helpers ----------------------------------------------------------------------------

@@ -9,7 +9,7 @@ PACKAGES=(
   build-essential cmake pkg-config git ca-certificates
   cyclonedds-dev cyclonedds-tools
   libfastrtps-dev fastddsgen
-  libeigen3-dev libopencv-dev libopencv-contrib-dev libceres-dev libopengv-dev libflann-dev
+  libeigen3-dev libopencv-dev libopencv-contrib-dev libceres-dev libopengv-dev
   coinor-libipopt-dev coinor-libcbc-dev liblpsolve55-dev libglpk-dev
   libprotobuf-dev protobuf-compiler
   libsqlite3-dev libzstd-dev liblz4-dev zlib1g-dev
