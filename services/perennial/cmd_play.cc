@@ -3,7 +3,6 @@
 // reports them, plus the downlink and the latency.
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <memory>
@@ -32,9 +31,7 @@ struct PlayArgs {
   std::string initial = "ground-truth";
   std::string ranking;
   double sr = 0.0;
-  std::string dds_profile = "loopback";
-  uint32_t domain_id = 0;
-  std::string tag;
+  MeshArgs mesh;
   double wait_s = 60.0;
   double timeout_s = 30.0;
   std::string out;
@@ -185,12 +182,7 @@ void Run(const PlayArgs& args) {
     throw InputError("--initial-pose must be ground-truth or relocalize");
   }
   const io::Sortie sortie = io::ReadSortie(args.sortie, io::ParseFrameSlice(args.frames));
-  dds::DomainOptions domain_options;
-  domain_options.domain_id = args.domain_id;
-  const char* env_tag = std::getenv("PERENNIAL_DDS_TAG");
-  domain_options.tag = !args.tag.empty() ? args.tag : (env_tag != nullptr ? env_tag : "");
-  domain_options.config = args.dds_profile;
-  const dds::Domain domain(domain_options);
+  const dds::Domain domain(MeshDomainOptions(args.mesh));
   const dds::Participant participant(domain);
   Player player(participant, args);
   player.WaitForMesh(!sortie.has_features);
@@ -223,10 +215,7 @@ void RegisterPlayCommands(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--ranking", args->ranking, "Refuse to play unless the selector ranks with this function");
   cmd->add_option("--sr", args->sr, "Refuse to play unless the selector selects this ratio");
-  cmd->add_option("--dds", args->dds_profile, "Cyclone DDS profile (loopback, vehicle, cloud) or XML")
-      ->capture_default_str();
-  cmd->add_option("--domain-id", args->domain_id, "DDS domain id")->capture_default_str();
-  cmd->add_option("--tag", args->tag, "Discovery/Tag of the mesh (default $PERENNIAL_DDS_TAG)");
+  AddMeshOptions(cmd, &args->mesh);
   cmd->add_option("--wait", args->wait_s, "Seconds to wait for the mesh to be ready")->capture_default_str();
   cmd->add_option("--timeout", args->timeout_s, "Seconds to wait for one pose in --step")->capture_default_str();
   cmd->add_option("--out", args->out, "Write the result with per-iteration records to this JSON file");

@@ -1,6 +1,5 @@
 // perennial status [--wait SECONDS] [--launch FILE]: every service seen on the domain, as JSON.
 #include <chrono>
-#include <cstdlib>
 #include <map>
 #include <memory>
 #include <set>
@@ -19,9 +18,7 @@ using Clock = std::chrono::steady_clock;
 struct StatusArgs {
   double wait_s = 0.0;
   std::string launch;
-  std::string dds_profile = "loopback";
-  uint32_t domain_id = 0;
-  std::string tag;
+  MeshArgs mesh;
   double listen_s = 1.5;
 };
 
@@ -40,12 +37,7 @@ std::set<std::string> LaunchNames(const std::string& path) {
 }
 
 void Run(const StatusArgs& args) {
-  dds::DomainOptions domain_options;
-  domain_options.domain_id = args.domain_id;
-  const char* env_tag = std::getenv("PERENNIAL_DDS_TAG");
-  domain_options.tag = !args.tag.empty() ? args.tag : (env_tag != nullptr ? env_tag : "");
-  domain_options.config = args.dds_profile;
-  const dds::Domain domain(domain_options);
+  const dds::Domain domain(MeshDomainOptions(args.mesh));
   const dds::Participant participant(domain);
   const dds::Topic<msg::ServiceStatus> topic(participant, dds::topics::kServiceStatus);
   dds::Reader<msg::ServiceStatus> reader(participant, topic);
@@ -113,10 +105,7 @@ void RegisterStatusCommands(CLI::App& app) {
   cmd->add_option("--launch", args->launch, "The launch file whose services --wait waits for")
       ->check(CLI::ExistingFile);
   cmd->add_option("--listen", args->listen_s, "Without --wait: how long to listen for statuses")->capture_default_str();
-  cmd->add_option("--dds", args->dds_profile, "Cyclone DDS profile (loopback, vehicle, cloud) or XML")
-      ->capture_default_str();
-  cmd->add_option("--domain-id", args->domain_id, "DDS domain id")->capture_default_str();
-  cmd->add_option("--tag", args->tag, "Discovery/Tag of the mesh (default $PERENNIAL_DDS_TAG)");
+  AddMeshOptions(cmd, &args->mesh);
   cmd->callback([args] {
     if (args->wait_s > 0.0 && args->launch.empty()) throw InputError("--wait needs --launch FILE");
     Run(*args);

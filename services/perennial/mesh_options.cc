@@ -6,7 +6,7 @@
 namespace perennial::cli {
 
 void AddMeshOptions(CLI::App* cmd, MeshArgs* args) {
-  cmd->add_option("--dds", args->dds_profile, "Cyclone DDS profile (loopback, vehicle, cloud)")->capture_default_str();
+  cmd->add_option("--dds", args->dds_profile, "Cyclone DDS profile (loopback, vehicle, cloud) or a Cyclone DDS *.xml file")->capture_default_str();
   cmd->add_option("--domain-id", args->domain_id, "DDS domain id")->capture_default_str();
   cmd->add_option("--tag", args->tag, "Discovery/Tag of the mesh (default $PERENNIAL_DDS_TAG)");
 }
