@@ -68,14 +68,16 @@ void Run(const LocalizeArgs& args) {
 
 nlohmann::json LocalizationJson(const localization::SortieLocalization& run) {
   const auto or_null = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); };
-  return {{"iterations", run.iterations.size()},
-          {"localized", run.localized},
-          {"relocalizations", run.relocalizations},
-          {"rms_prior_m", FiniteOrNull(run.rms_prior_m)},
-          {"rms_gt_m", FiniteOrNull(run.rms_gt_m)},
-          {"r_obs", or_null(run.r_obs)},
-          {"r_sel", or_null(run.r_sel)},
-          {"ms_per_iteration", run.ms_per_iteration}};
+  nlohmann::json doc = {{"iterations", run.iterations.size()},
+                        {"localized", run.localized},
+                        {"relocalizations", run.relocalizations},
+                        {"rms_prior_m", FiniteOrNull(run.rms_prior_m)},
+                        {"rms_gt_m", FiniteOrNull(run.rms_gt_m)},
+                        {"r_obs", or_null(run.r_obs)},
+                        {"r_sel", or_null(run.r_sel)},
+                        {"ms_per_iteration", run.ms_per_iteration}};
+  if (run.selection_ms_per_iteration) doc["selection_ms_per_iteration"] = *run.selection_ms_per_iteration;
+  return doc;
 }
 
 nlohmann::json LocalizationRecords(const localization::SortieLocalization& run) {

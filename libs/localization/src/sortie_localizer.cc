@@ -1,6 +1,7 @@
 #include "perennial/localization/sortie_localizer.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -116,7 +117,13 @@ SortieLocalization LocalizeSortie(const map::Map& map, const io::Sortie& sortie,
     }
   }
   const std::string vehicle = sortie.rig_message.vehicle_id.empty() ? "vehicle" : sortie.rig_message.vehicle_id;
-  const auto select = [&](const SelectionRequest& request) { return selector.Select(vehicle, request); };
+  double selection_seconds = 0.0;
+  const auto select = [&](const SelectionRequest& request) {
+    const auto start = std::chrono::steady_clock::now();
+    Selection selection = selector.Select(vehicle, request);
+    selection_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return selection;
+  };
 
   std::vector<SortieIteration> iterations;
   iterations.reserve(sortie.frames.size());
@@ -141,7 +148,9 @@ SortieLocalization LocalizeSortie(const map::Map& map, const io::Sortie& sortie,
     iterations.push_back(std::move(it));
     ReportProgress(options.progress, phase, k + 1, sortie.frames.size());
   }
-  return SummarizeIterations(std::move(iterations));
+  SortieLocalization run = SummarizeIterations(std::move(iterations));
+  run.selection_ms_per_iteration = 1e3 * selection_seconds / static_cast<double>(sortie.frames.size());
+  return run;
 }
 
 }  // namespace perennial::localization

@@ -60,7 +60,10 @@ struct SortieLocalization {
   double rms_gt_m = 0.0;       // NaN without ground truth or localized iterations
   std::optional<double> r_obs;
   std::optional<double> r_sel;
-  double ms_per_iteration = 0.0;
+  double ms_per_iteration = 0.0;  // the vehicle's share: guided matching and the pose solve
+  // The selector's share (candidates, ranking, Ω) per iteration; set where the selection ran in
+  // the same process (LocalizeSortie), not through the mesh.
+  std::optional<double> selection_ms_per_iteration;
   eval::Trajectory estimate;  // the localized poses (map frame)
   // Landmark -> in how many iterations it was an inlier, sorted by id: the marks of an
   // observation session, the re-observations of a rich one.
