@@ -122,6 +122,7 @@ SortieLocalization LocalizeSortie(const map::Map& map, const io::Sortie& sortie,
     const auto start = std::chrono::steady_clock::now();
     Selection selection = selector.Select(vehicle, request);
     selection_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (options.on_selection) options.on_selection(selection);
     return selection;
   };
 

@@ -14,6 +14,7 @@
 // odometry prior to compare with), rms_gt over every localized iteration with ground truth,
 // r_sel and r_obs as means over the iterations that have them.
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -42,6 +43,8 @@ struct SortieLocalizerOptions {
   InitialPose initial = InitialPose::kGroundTruth;
   // One step, "localize <file>", in frames (none when empty).
   ProgressCallback progress;
+  // Each selection as the selector answered it, in order (the downlink's benchmark); may be empty.
+  std::function<void(const Selection&)> on_selection;
 
   bool Check(std::string* why) const;
 };
