@@ -15,7 +15,8 @@
 namespace perennial::cli {
 namespace {
 
-// Opens `file`; a damaged file is an error unless `recover`, then a warning on stderr.
+// Opens `file`; a damaged file is an error unless `recover`, then a warning on stderr. What the
+// reader worked around (status().warnings) is a warning on stderr too.
 io::McapReader OpenRecording(const std::string& file, bool recover) {
   io::McapReader reader = io::McapReader::Open(file);
   const io::McapReadStatus& status = reader.status();
@@ -25,6 +26,9 @@ io::McapReader OpenRecording(const std::string& file, bool recover) {
                        status.message + " (use --recover to read what precedes the damage)");
     }
     std::cerr << "perennial: warning: " << file << ": " << status.message << "\n";
+  }
+  for (const std::string& warning : status.warnings) {
+    std::cerr << "perennial: warning: " << file << ": " << warning << "\n";
   }
   return reader;
 }
@@ -76,6 +80,7 @@ nlohmann::json Info(io::McapReader& reader) {
                         {"chunks", reader.chunks().size()},
                         {"compressions", compressions},
                         {"channels", channels}};
+  if (!reader.status().warnings.empty()) doc["warnings"] = reader.status().warnings;
   if (reader.status().damaged) {
     doc["damage"] = {{"offset", reader.status().damage_offset}, {"what", reader.status().message}};
   }

@@ -259,10 +259,13 @@ struct McapReader::Impl {
       *why = "the summary has no chunk indexes";
       return false;
     }
+    const bool summary_has_schemas = !found_schemas.empty();
+    const bool summary_has_channels = !found_channels.empty();
     schemas = std::move(found_schemas);
     channels = std::move(found_channels);
     metadata_records = std::move(found_metadata);
     statistics = stats;
+    CompleteDefinitions(indexes, summary_start, summary_has_schemas, summary_has_channels);
     for (const auto& index : indexes) {
       chunks.push_back({index.chunk_start_offset, index.chunk_length, index.message_start_ns,
                         index.message_end_ns, index.compression, index.compressed_size,
@@ -277,6 +280,181 @@ struct McapReader::Impl {
       sources.push_back(std::move(s));
     }
     return true;
+  }
+
+  // The summary should repeat every Schema and Channel record of the data section, but some
+  // writers leave them out (all of them, or those of some channels). Finds the channels the
+  // summary's chunk indexes and statistics refer to without defining them, and the schemas its
+  // channels refer to, reads their records from the data section (chunks included) and says so in
+  // status.warnings. When the summary holds no Channel record at all (or no Schema record while one
+  // is missing), every one in the file is read; otherwise the walk stops once nothing is missing.
+  void CompleteDefinitions(const std::vector<mcap::ChunkIndexRecord>& indexes, uint64_t data_end,
+                           bool summary_has_schemas, bool summary_has_channels) {
+    std::set<uint16_t> missing_channels;
+    for (const auto& index : indexes) {
+      for (const auto& [id, offset] : index.message_index_offsets) {
+        if (!channels.contains(id)) missing_channels.insert(id);
+      }
+    }
+    if (statistics) {
+      for (const auto& [id, n] : statistics->channel_message_counts) {
+        if (n > 0 && !channels.contains(id)) missing_channels.insert(id);
+      }
+    }
+    auto schema_missing = [&](uint16_t id) { return id != 0 && !schemas.contains(id); };
+    bool schemas_missing = false;
+    for (const auto& [id, channel] : channels) schemas_missing |= schema_missing(channel.schema_id);
+    const bool all_channels = !summary_has_channels && !indexes.empty();
+    if (!all_channels && missing_channels.empty() && !schemas_missing) return;
+
+    // Definitions met in the file, the first of each id (and whether it was inside a chunk).
+    std::map<uint16_t, std::pair<McapSchema, bool>> seen_schemas;
+    std::map<uint16_t, std::pair<McapChannel, bool>> seen_channels;
+    std::vector<std::string> unreadable;  // what the walk could not read
+    bool all_schemas = !summary_has_schemas && (schemas_missing || all_channels);
+    // Whether the walk has all it needs (only asked when not reading every definition).
+    auto complete = [&] {
+      if (all_channels || all_schemas) return false;
+      for (uint16_t id : missing_channels) {
+        if (!seen_channels.contains(id)) return false;
+      }
+      auto resolved = [&](uint16_t schema_id) {
+        return !schema_missing(schema_id) || seen_schemas.contains(schema_id);
+      };
+      for (const auto& [id, channel] : channels) {
+        if (!resolved(channel.schema_id)) return false;
+      }
+      for (uint16_t id : missing_channels) {
+        if (!resolved(seen_channels.at(id).first.schema_id)) return false;
+      }
+      return true;
+    };
+    auto note = [&](uint8_t op, Decoder& body, bool in_chunk) {
+      if (op == mcap::kSchema) {
+        McapSchema s = mcap::DecodeSchema(body);
+        const uint16_t id = s.id;
+        seen_schemas.try_emplace(id, std::move(s), in_chunk);
+      } else if (op == mcap::kChannel) {
+        McapChannel c = mcap::DecodeChannel(body);
+        const uint16_t id = c.id;
+        seen_channels.try_emplace(id, std::move(c), in_chunk);
+      }
+    };
+    std::vector<uint8_t> raw;
+    std::vector<uint8_t> inflated;
+    uint64_t pos = data_start;
+    while (!complete()) {
+      if (data_end - pos < mcap::kRecordPrefix) break;
+      ReadAt(pos, mcap::kRecordPrefix, &raw);
+      uint8_t op;
+      uint64_t len;
+      std::memcpy(&op, raw.data(), 1);
+      std::memcpy(&len, raw.data() + 1, 8);
+      if (op == mcap::kDataEnd) break;
+      if (len > data_end - pos - mcap::kRecordPrefix) {
+        unreadable.push_back("the record at offset " + std::to_string(pos) + " (opcode " + Hex(op) +
+                             ") runs past the data section");
+        break;
+      }
+      if (op == mcap::kSchema || op == mcap::kChannel) {
+        ReadAt(pos, mcap::kRecordPrefix + len, &raw);
+        try {
+          Decoder body(std::span<const uint8_t>(raw).subspan(mcap::kRecordPrefix));
+          note(op, body, false);
+        } catch (const DecodeError& e) {
+          unreadable.push_back("the record at offset " + std::to_string(pos) + ": " + e.what);
+        }
+      } else if (op == mcap::kChunk) {
+        ReadAt(pos, mcap::kRecordPrefix + len, &raw);
+        try {
+          const std::span<const uint8_t> records = DecodeChunkRecord(pos, raw, &inflated);
+          uint64_t at = 0;
+          try {
+            while (at < records.size()) {
+              Decoder d(records.subspan(at));
+              const uint8_t inner = d.U8("opcode");
+              const uint64_t inner_len = d.U64("record length");
+              Decoder body(d.Take(inner_len, "record body"));
+              note(inner, body, true);
+              at += mcap::kRecordPrefix + inner_len;
+            }
+          } catch (const DecodeError& e) {
+            unreadable.push_back("the chunk at offset " + std::to_string(pos) + " (chunk byte " +
+                                 std::to_string(at) + ": " + e.what + ")");
+          }
+        } catch (const RecordDamage& e) {
+          unreadable.push_back("the chunk at offset " + std::to_string(pos) + " (" + e.what + ")");
+        }
+      }
+      pos += mcap::kRecordPrefix + len;
+    }
+
+    // Adopt what was found; count where it came from for the warning.
+    int in_chunks = 0;
+    int outside = 0;
+    std::vector<std::string> added_channels;
+    std::vector<std::string> added_schemas;
+    std::vector<std::string> lost;
+    auto adopt_channel = [&](const McapChannel& c, bool in_chunk) {
+      added_channels.push_back(std::to_string(c.id) + " (" + c.topic + ")");
+      (in_chunk ? in_chunks : outside) += 1;
+      channels.try_emplace(c.id, c);
+    };
+    for (const auto& [id, found] : seen_channels) {
+      if (!channels.contains(id) && (all_channels || missing_channels.contains(id))) {
+        adopt_channel(found.first, found.second);
+      }
+    }
+    for (uint16_t id : missing_channels) {
+      if (!channels.contains(id)) {
+        lost.push_back("the summary counts messages of channel " + std::to_string(id) +
+                       " but no Channel record in the file defines it; they cannot be read");
+      }
+    }
+    for (const auto& [id, found] : seen_schemas) {
+      if (schemas.contains(id)) continue;
+      bool used = all_schemas;
+      for (const auto& [cid, channel] : channels) used |= channel.schema_id == id;
+      if (!used) continue;
+      added_schemas.push_back(std::to_string(id) + " (" + found.first.name + ")");
+      (found.second ? in_chunks : outside) += 1;
+      schemas.try_emplace(id, found.first);
+    }
+    for (const auto& [id, channel] : channels) {
+      if (schema_missing(channel.schema_id)) {
+        lost.push_back("channel " + std::to_string(id) + " (" + channel.topic + ") refers to schema " +
+                       std::to_string(channel.schema_id) +
+                       ", which no Schema record in the file defines; it is read without a schema");
+      }
+    }
+    auto list = [](const std::vector<std::string>& items) {
+      constexpr size_t kShown = 10;
+      std::string out;
+      for (size_t i = 0; i < items.size() && i < kShown; ++i) out += (i ? ", " : "") + items[i];
+      if (items.size() > kShown) out += " and " + std::to_string(items.size() - kShown) + " more";
+      return out;
+    };
+    if (!added_channels.empty() || !added_schemas.empty()) {
+      std::string w = "the summary lacks the ";
+      if (!added_channels.empty()) {
+        w += added_channels.size() == 1 ? "Channel record of channel " : "Channel records of channels ";
+        w += list(added_channels);
+      }
+      if (!added_channels.empty() && !added_schemas.empty()) w += " and the ";
+      if (!added_schemas.empty()) {
+        w += added_schemas.size() == 1 ? "Schema record of schema " : "Schema records of schemas ";
+        w += list(added_schemas);
+      }
+      w += added_channels.size() + added_schemas.size() == 1 ? "; read it from " : "; read them from ";
+      w += outside == 0     ? "the chunks"
+           : in_chunks == 0 ? "the data section"
+                            : "the data section and its chunks";
+      status.warnings.push_back(std::move(w));
+    }
+    for (std::string& w : lost) {
+      if (!unreadable.empty()) w += " (unreadable: " + list(unreadable) + ")";
+      status.warnings.push_back(std::move(w));
+    }
   }
 
   // Decodes the records of a chunk (or of the data section) in `bytes`, adding schemas and

@@ -6,6 +6,13 @@
 // channels and statistics come from the summary, messages from the chunk indexes, in log-time
 // order across chunks, reading only the chunks that overlap the requested time range and topics.
 //
+// The spec wants the summary to repeat every Schema and Channel record, but some writers leave
+// them out: all of them, or those of some channels. Open then reads the missing ones from the data
+// section (from inside the chunks, where such writers put them): those of the channels that the
+// chunk indexes or the statistics count messages for and the schemas that channels refer to;
+// every one in the file when the summary has no record of that kind. It says so in
+// status().warnings; the file is still `indexed` and not `damaged`.
+//
 // When the summary is absent or unusable (a recorder that crashed, a truncated copy), Open scans
 // the data section from the start instead, decompressing every chunk, and rebuilds the same
 // information from what it could read. It recovers every message in records and chunks that lie
@@ -42,6 +49,10 @@ struct McapReadStatus {
   uint64_t damage_offset = 0;  // byte offset of the first damaged record (when damaged)
   // Human-readable account: why the summary was not used, what was damaged and where.
   std::string message;
+  // What Open had to work around in a readable file, one sentence each: the Schema and Channel
+  // records the summary lacks and where they were read from instead, or that no record in the file
+  // defines one the index refers to. Empty for a file that follows the spec.
+  std::vector<std::string> warnings;
 };
 
 // A chunk of the file, from its chunk index (or from the scan when there is no summary).
@@ -113,8 +124,10 @@ class McapReader {
   const std::string& library() const;
   const McapReadStatus& status() const;
 
-  // Ids to records. Complete after Open; a chunk may still define a channel the summary lacks
-  // (another writer's file), which is then added while reading.
+  // Ids to records. Complete after Open, including the records a summary lacks (see the file
+  // comment and status().warnings). Only a channel that a partial summary leaves out and that
+  // neither the chunk indexes nor the statistics mention is unknown to Open; if a chunk defines it,
+  // it is added while reading.
   const std::map<uint16_t, McapSchema>& schemas() const;
   const std::map<uint16_t, McapChannel>& channels() const;
   // From the summary's Statistics record; reconstructed when scanning. nullopt for an indexed
