@@ -1,15 +1,27 @@
 // Crash safety of the map update: `perennial ingest` SIGKILLed while it writes its session leaves
 // a map that opens, passes its invariants and is at the version before or, if the commit record
-// made it to disk, the one after; never anything in between.
+// made it to disk, the one after; never anything in between. "Before" and "after" are checked on
+// the content, not only on the version: at the version before, the sessions, vertices, landmarks,
+// observations and marks are exactly the previous map's; at the version after, exactly those of
+// an uninterrupted ingest of the same sortie into a copy of the previous map (the ingest is
+// deterministic). A session written in two transactions, killed between them, is caught here.
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <functional>
+#include <fstream>
+#include <iostream>
+#include <iterator>
+#include <sstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "perennial/map/invariants.h"
 #include "perennial/map/map_store.h"
@@ -30,6 +42,149 @@ fs::path SortieStartingWith(const fs::path& dir, const std::string& prefix) {
   return {};
 }
 
+// Starts `perennial ingest --quiet --map MAP --sortie SORTIE` with its output sent to `log`.
+pid_t StartIngest(const std::string& bin, const fs::path& map, const fs::path& sortie,
+                  const fs::path& log) {
+  const pid_t child = fork();
+  if (child == 0) {
+    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd < 0 || dup2(fd, 1) < 0 || dup2(fd, 2) < 0) _exit(126);
+    execl(bin.c_str(), bin.c_str(), "ingest", "--quiet", "--map", map.c_str(), "--sortie",
+          sortie.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  return child;
+}
+
+// How a child ended, for messages.
+std::string Ended(int status) {
+  if (WIFEXITED(status)) return "exit code " + std::to_string(WEXITSTATUS(status));
+  if (WIFSIGNALED(status)) return "signal " + std::to_string(WTERMSIG(status));
+  return "status " + std::to_string(status);
+}
+
+std::string ReadText(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// What a map holds, as read back through the store: its version, the history of versions (number
+// and description; the commit time differs between runs) and every record.
+struct Content {
+  map::MapVersion version = 0;
+  std::vector<std::string> versions;
+  map::MapData data;
+};
+
+Content Read(const fs::path& path) {
+  const map::MapStore store = map::MapStore::Open(path, map::OpenMode::kReadOnly);
+  Content c;
+  c.version = store.version();
+  for (const map::VersionRecord& v : store.Versions()) {
+    c.versions.push_back(std::to_string(v.version) + ": " + v.description);
+  }
+  c.data = store.Load().data();  // Load runs CheckInvariants
+  return c;
+}
+
+// The first record of `got` that differs from `want`'s (by position), described by both ids.
+template <typename Records, typename Id>
+std::string FirstDifference(const Records& got, const Records& want, Id id) {
+  std::ostringstream out;
+  out << got.size() << " records, expected " << want.size();
+  for (size_t i = 0; i < std::min(got.size(), want.size()); ++i) {
+    if (!(got[i] == want[i])) {
+      out << "; record " << i << " is " << id(got[i]) << ", expected " << id(want[i]);
+      return out.str();
+    }
+  }
+  if (got.size() != want.size()) {
+    out << "; the first " << std::min(got.size(), want.size()) << " are equal";
+  }
+  return out.str();
+}
+
+// Every table of `got` equals `want`'s, record by record; `what` names the expectation.
+void ExpectSameContent(const Content& got, const Content& want, const std::string& what) {
+  EXPECT_EQ(got.version, want.version) << what;
+  EXPECT_EQ(got.versions, want.versions) << what << ": the version history differs";
+  const auto session = [](const map::Session& s) {
+    return "session " + std::to_string(s.id.value()) + " '" + s.name + "'";
+  };
+  const auto vertex = [](const map::Vertex& v) {
+    return "vertex " + std::to_string(v.id.value()) + " of session " +
+           std::to_string(v.session.value());
+  };
+  const auto landmark = [](const map::Landmark& l) {
+    return "landmark " + std::to_string(l.id.value()) + " (" +
+           std::to_string(l.observation_count) + " observations)";
+  };
+  const auto observation = [](const map::Observation& o) {
+    return "observation of landmark " + std::to_string(o.landmark.value()) + " from vertex " +
+           std::to_string(o.vertex.value());
+  };
+  const auto mark = [](const map::ObservationMark& m) {
+    return "mark of landmark " + std::to_string(m.landmark.value()) + " by session " +
+           std::to_string(m.session.value());
+  };
+  EXPECT_TRUE(got.data.sessions == want.data.sessions)
+      << what << ": sessions differ: "
+      << FirstDifference(got.data.sessions, want.data.sessions, session);
+  EXPECT_TRUE(got.data.vertices == want.data.vertices)
+      << what << ": vertices differ: "
+      << FirstDifference(got.data.vertices, want.data.vertices, vertex);
+  EXPECT_TRUE(got.data.landmarks == want.data.landmarks)
+      << what << ": landmarks differ: "
+      << FirstDifference(got.data.landmarks, want.data.landmarks, landmark);
+  EXPECT_TRUE(got.data.observations == want.data.observations)
+      << what << ": observations differ: "
+      << FirstDifference(got.data.observations, want.data.observations, observation);
+  EXPECT_TRUE(got.data.marks == want.data.marks)
+      << what << ": marks differ: " << FirstDifference(got.data.marks, want.data.marks, mark);
+}
+
+uint32_t BigEndian32(const unsigned char* p) {
+  return (uint32_t{p[0]} << 24) | (uint32_t{p[1]} << 16) | (uint32_t{p[2]} << 8) | uint32_t{p[3]};
+}
+
+// Whether the write-ahead log `wal` (fresh: the map's last writer removed the previous one) holds
+// a whole commit frame, i.e. a transaction is committed. `*scanned` is the offset of the first
+// frame not yet seen whole, kept between calls. An SQLite WAL is a 32-byte header (page size at
+// offset 8) and frames of a 24-byte header and a page; a frame header holds, at offset 4, the size
+// of the database after the commit for a commit frame and 0 for the others.
+bool WalHasCommit(const fs::path& wal, uint64_t* scanned) {
+  std::ifstream in(wal, std::ios::binary);
+  if (!in) return false;
+  unsigned char header[32];
+  if (!in.read(reinterpret_cast<char*>(header), sizeof(header))) return false;
+  const uint64_t page = BigEndian32(header + 8);
+  if (page < 512) return false;
+  std::error_code ec;
+  const uint64_t size = fs::file_size(wal, ec);
+  if (ec) return false;
+  if (*scanned < 32) *scanned = 32;
+  while (*scanned + 24 + page <= size) {
+    unsigned char frame[24];
+    in.seekg(static_cast<std::streamoff>(*scanned));
+    if (!in.read(reinterpret_cast<char*>(frame), sizeof(frame))) return false;
+    if (BigEndian32(frame + 4) != 0) return true;
+    *scanned += 24 + page;
+  }
+  return false;
+}
+
+// An ingest into its own copy of the previous map, SIGKILLed at the first poll at which `due`
+// says so.
+struct KilledIngest {
+  std::string name;
+  fs::path map;
+  std::function<bool()> due;
+  pid_t pid = -1;
+  bool running = true;
+  bool killed = false;
+  int status = 0;
+};
+
 TEST(IngestKill, AKilledIngestLeavesThePreviousOrTheNextVersionIntact) {
   const fs::path dir = testing::TempDir("mapping_ingest_kill");
   const std::string bin = testing::PerennialBin().string();
@@ -41,45 +196,104 @@ TEST(IngestKill, AKilledIngestLeavesThePreviousOrTheNextVersionIntact) {
   const auto first = RunCommand(ShellQuote(bin) + " ingest --quiet --map " + ShellQuote(map.string()) + " --sortie " +
                                 ShellQuote(SortieStartingWith(dir / "sim", "sortie_00").string()));
   ASSERT_EQ(first.exit_code, 0) << first.err;
-  const map::MapVersion before = map::MapStore::Open(map, map::OpenMode::kReadOnly).version();
-  const fs::path wal = fs::path(map.string() + "-wal");
-  const auto wal_size = [&] { return fs::exists(wal) ? fs::file_size(wal) : 0; };
-  const uintmax_t wal_at_start = wal_size();
+  // Copies of the previous map (the ingest closed it: its log was checkpointed into the file and
+  // removed): one that an uninterrupted ingest turns into the next version, one per kill.
+  const auto wal_of = [](const fs::path& m) { return fs::path(m.string() + "-wal"); };
+  const auto wal_size = [](const fs::path& wal) {
+    std::error_code ec;
+    const uintmax_t n = fs::file_size(wal, ec);
+    return ec ? uintmax_t{0} : n;
+  };
+  ASSERT_EQ(wal_size(wal_of(map)), 0u);
+  const fs::path reference_map = dir / "reference.db";
+  const fs::path committed_map = dir / "committed.db";
+  fs::copy_file(map, reference_map);
+  fs::copy_file(map, committed_map);
+  const Content previous = Read(reference_map);
+  ASSERT_FALSE(previous.data.landmarks.empty());
 
-  // The night sortie is a rich session: the longest write. The child is killed as soon as the
-  // write-ahead log grows, i.e. while the session's pages are being written.
-  const std::string night = SortieStartingWith(dir / "sim", "sortie_04").string();
-  const pid_t child = fork();
-  ASSERT_GE(child, 0);
-  if (child == 0) {
-    execl(bin.c_str(), bin.c_str(), "ingest", "--quiet", "--map", map.c_str(), "--sortie", night.c_str(),
-          static_cast<char*>(nullptr));
-    _exit(127);
+  // The night sortie is a rich session: the longest write. Three ingests of it run side by side,
+  // each on its own copy: the uninterrupted one, and two that are killed:
+  //  - "writing": as soon as its write-ahead log grows, i.e. while the session's pages are being
+  //    written (usually before its commit record: the previous version);
+  //  - "committed": as soon as its log holds a whole commit frame. A session committed in one
+  //    transaction is then whole (the next version); one committed in parts is caught between them.
+  const fs::path night = SortieStartingWith(dir / "sim", "sortie_04");
+  const pid_t reference = StartIngest(bin, reference_map, night, dir / "reference.log");
+  ASSERT_GE(reference, 0);
+  uint64_t scanned = 0;
+  std::vector<KilledIngest> runs;
+  runs.push_back({"writing", map, [&] { return wal_size(wal_of(map)) > 0; }});
+  runs.push_back(
+      {"committed", committed_map, [&] { return WalHasCommit(wal_of(committed_map), &scanned); }});
+  for (KilledIngest& run : runs) {
+    run.pid = StartIngest(bin, run.map, night, dir / (run.name + ".log"));
+    ASSERT_GE(run.pid, 0);
   }
-  bool killed = false;
-  int status = 0;
-  for (;;) {
-    if (waitpid(child, &status, WNOHANG) == child) break;  // finished before any write was seen
-    if (wal_size() > wal_at_start) {
-      kill(child, SIGKILL);
-      waitpid(child, &status, 0);
-      killed = true;
-      break;
+  for (size_t running = runs.size(); running > 0;) {
+    for (KilledIngest& run : runs) {
+      if (!run.running) continue;
+      if (waitpid(run.pid, &run.status, WNOHANG) == run.pid) {  // finished before its kill was due
+        run.running = false;
+        --running;
+      } else if (run.due()) {
+        kill(run.pid, SIGKILL);
+        waitpid(run.pid, &run.status, 0);
+        run.running = false;
+        run.killed = true;
+        --running;
+      }
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));  // polling a file, not timing the kill
+    std::this_thread::sleep_for(std::chrono::microseconds(200));  // polling files, not timing kills
   }
-  EXPECT_TRUE(killed) << "the ingest finished before its write could be observed";
+  int reference_status = 0;
+  ASSERT_EQ(waitpid(reference, &reference_status, 0), reference);
+  ASSERT_TRUE(WIFEXITED(reference_status) && WEXITSTATUS(reference_status) == 0)
+      << "the uninterrupted ingest failed (" << Ended(reference_status)
+      << "): " << ReadText(dir / "reference.log");
+  const Content next = Read(reference_map);
+  ASSERT_EQ(next.version, previous.version + 1);
+  ASSERT_GT(next.data.vertices.size(), previous.data.vertices.size());
 
-  const map::MapStore store = map::MapStore::Open(map, map::OpenMode::kReadOnly);
-  store.CheckIntegrity();
-  const map::MapVersion after = store.version();
-  EXPECT_TRUE(after == before || after == before + 1) << before << " -> " << after;
-  const map::Map loaded = store.Load();  // runs CheckInvariants
-  EXPECT_FALSE(loaded.landmarks().empty());
-  // A later ingest of the same sortie works on whatever survived.
-  const auto again = RunCommand(ShellQuote(bin) + " ingest --quiet --map " + ShellQuote(map.string()) +
-                                " --sortie " + ShellQuote(night));
+  for (const KilledIngest& run : runs) {
+    SCOPED_TRACE("the ingest killed " + run.name);
+    EXPECT_TRUE(run.killed) << "the ingest finished (" << Ended(run.status)
+                            << ") before its kill was due: " << ReadText(dir / (run.name + ".log"));
+    {
+      const map::MapStore store = map::MapStore::Open(run.map, map::OpenMode::kReadOnly);
+      store.CheckIntegrity();
+    }
+    const Content after = Read(run.map);  // runs CheckInvariants
+    ASSERT_TRUE(after.version == previous.version || after.version == next.version)
+        << previous.version << " -> " << after.version;
+    std::cerr << "ingest killed " << run.name << ": the map is at version " << after.version
+              << " (" << (after.version == previous.version ? "previous" : "next") << "), "
+              << after.data.sessions.size() << " sessions, " << after.data.vertices.size()
+              << " vertices, " << after.data.landmarks.size() << " landmarks\n";
+    if (after.version == previous.version) {
+      ExpectSameContent(after, previous,
+                        "the killed ingest left the previous version " +
+                            std::to_string(previous.version) + ", so its previous content");
+    } else {
+      ExpectSameContent(after, next,
+                        "the killed ingest left the next version " + std::to_string(next.version) +
+                            ", so the content of an uninterrupted ingest");
+    }
+  }
+  // A later ingest of the same sortie works on whatever survived; on the previous version it makes
+  // what the uninterrupted ingest made.
+  const bool was_previous = Read(map).version == previous.version;
+  const std::string again_command = ShellQuote(bin) + " ingest --quiet --map " +
+                                    ShellQuote(map.string()) + " --sortie " +
+                                    ShellQuote(night.string());
+  const auto again = RunCommand(again_command);
   EXPECT_EQ(again.exit_code, 0) << again.err;
+  if (was_previous) {
+    ExpectSameContent(Read(map), next, "the ingest repeated on the previous version");
+  } else {
+    EXPECT_EQ(Read(map).version, next.version + 1);
+  }
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
 }  // namespace
