@@ -90,6 +90,13 @@ class Mesh : public ::testing::Test {
     return RunCommand(Bin() + " play --sortie " + ShellQuote(sortie.string()) + " --vehicle car-1 " + mode +
                       " --quiet --wait 60 --tag " + tag_);
   }
+  // The detail of each service's newest status, by instance name.
+  nlohmann::json Details() {
+    const nlohmann::json status = Json(RunCommand(Bin() + " status --tag " + tag_), "status");
+    nlohmann::json details = nlohmann::json::object();
+    for (const nlohmann::json& s : status.at("services")) details[s.at("name").get<std::string>()] = s.at("detail");
+    return details;
+  }
   nlohmann::json Localize(const fs::path& sortie) {
     return Json(RunCommand(Bin() + " localize --map " + ShellQuote((run_ / "map.db").string()) + " --sortie " +
                            ShellQuote(sortie.string()) + " --ranking frank --sr 0.2 --quiet"),
@@ -120,10 +127,27 @@ TEST_F(Mesh, OnlineStepEqualsOffline) {
   EXPECT_EQ(online["rms_prior_m"].get<double>(), offline["rms_prior_m"].get<double>());
   EXPECT_EQ(online["rms_gt_m"].get<double>(), offline["rms_gt_m"].get<double>());
   EXPECT_EQ(online["r_sel"].get<double>(), offline["r_sel"].get<double>());
-  // Downlink accounting: every iteration received one selection, of tens of kilobytes.
-  EXPECT_EQ(online["downlink_selections"], offline["iterations"]);
-  EXPECT_GT(online["downlink_bytes_per_iteration"].get<double>(), 1000.0);
-  EXPECT_GT(online["downlink_wire_bytes"].get<double>(), online["downlink_bytes"].get<double>());
+  // Downlink accounting, at both ends of the link: the selector sent one selection per iteration
+  // and the pose solver received each (it needs one to solve), tens of kilobytes each, the same
+  // bytes at both ends. Statuses are published every 0.2 s: the newest may predate the last frame.
+  nlohmann::json details;
+  for (int attempt = 0; attempt < 10; ++attempt) {
+    details = Details();
+    if (details.contains("pose-solver-car-1") && details["pose-solver-car-1"]["iterations"] == offline["iterations"]) break;
+  }
+  const nlohmann::json& solver = details.at("pose-solver-car-1");
+  const nlohmann::json& sent = details.at("landmark-selector").at("vehicles").at("car-1");
+  EXPECT_EQ(solver.at("iterations"), offline["iterations"]);
+  EXPECT_EQ(solver.at("selections"), offline["iterations"]);
+  EXPECT_EQ(sent.at("selections"), offline["iterations"]);
+  EXPECT_EQ(sent.at("downlink_payload_bytes"), solver.at("downlink_payload_bytes"));
+  EXPECT_GT(solver.at("downlink_payload_bytes").get<double>(), 1000.0 * offline["iterations"].get<double>());
+  EXPECT_GT(sent.at("downlink_wire_bytes").get<double>(), sent.at("downlink_payload_bytes").get<double>());
+  // play listens to the downlink as an observer: the selector's writer keeps only its newest
+  // selection per vehicle, so one that play had not acknowledged before the next replaced it
+  // never reaches play (seen under load: 187 of 188). Its count is a lower bound.
+  EXPECT_LE(online["downlink_selections"].get<int>(), offline["iterations"].get<int>());
+  EXPECT_GT(online["downlink_selections"].get<int>(), 0);
   EXPECT_GT(online["latency_ms"]["p50"].get<double>(), 0.0);
 }
 

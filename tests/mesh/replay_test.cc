@@ -222,19 +222,25 @@ fs::path RecordExample(const fs::path& dir, const std::string& tag, nlohmann::js
   const dds::Participant participant(domain);
   const dds::Topic<msg::RigDescription> rig_topic(participant, dds::topics::kRig);
   const dds::Topic<msg::FeatureFrame> features_topic(participant, dds::topics::kFeatures);
-  dds::Writer<msg::RigDescription> rig(participant, rig_topic, dds::VehiclePartition("car-7"));
+  // The frames' writer is announced before the rig's (discovery is in order), so once the
+  // recorder acknowledged a rig it knows the frames' writer too: before that, a best-effort frame
+  // that reaches it from a writer it has not discovered yet is dropped (a writer that sees the
+  // reader matched does not mean the reader sees the writer).
   dds::Writer<msg::FeatureFrame> features(participant, features_topic, dds::VehiclePartition("car-7"));
+  dds::Writer<msg::RigDescription> rig(participant, rig_topic, dds::VehiclePartition("car-7"));
   EXPECT_TRUE(rig.WaitForReaders(1, seconds(20)));
   EXPECT_TRUE(features.WaitForReaders(1, seconds(20)));
+  rig.Write(msg::testing::ExampleRig("car-7"));
+  EXPECT_EQ(dds_wait_for_acks(rig.handle(), DDS_SECS(20)), DDS_RETCODE_OK);
   for (uint64_t k = 0; k < 20; ++k) {
     msg::FeatureFrame f = msg::testing::ExampleFeatureFrame(50, k);
     f.vehicle_id = "car-7";
     f.header.stamp_ns = 1'000'000'000 + static_cast<int64_t>(k) * 80'000'000;
     features.Write(f);
   }
-  // The rig goes last and reliably: once the recorder acknowledged it, the best-effort frames sent
-  // before it have reached the recorder too (all of them, unless loopback dropped one; the checks
-  // compare with the recorder's own count).
+  // The rig again, last: once the recorder acknowledged it, the best-effort frames sent before it
+  // have reached the recorder too (all of them, unless loopback dropped one; the checks compare
+  // with the recorder's own count).
   rig.Write(msg::testing::ExampleRig("car-7"));
   EXPECT_EQ(dds_wait_for_acks(rig.handle(), DDS_SECS(20)), DDS_RETCODE_OK);
   *summary = recorder.Stop(SIGTERM);
@@ -248,7 +254,7 @@ TEST(Recording, ACutShortRecordingIsRefused) {
   nlohmann::json summary;
   const fs::path file = RecordExample(dir, NewTag(), &summary);
   EXPECT_EQ(summary["stopped_by"], "SIGTERM");
-  EXPECT_EQ(summary["topics"]["perennial/vehicle/rig"], 1);
+  EXPECT_EQ(summary["topics"]["perennial/vehicle/rig"], 2);
   EXPECT_GT(summary["topics"]["perennial/vehicle/features"].get<int>(), 0);
 
   const auto replay = [&](const fs::path& f) {
@@ -257,7 +263,7 @@ TEST(Recording, ACutShortRecordingIsRefused) {
   };
   const testing::CommandResult whole = replay(file);
   ASSERT_EQ(whole.exit_code, 0) << whole.err;
-  EXPECT_EQ(nlohmann::json::parse(whole.out)["published"]["vehicle/car-7/perennial/vehicle/rig"], 1);
+  EXPECT_EQ(nlohmann::json::parse(whole.out)["published"]["vehicle/car-7/perennial/vehicle/rig"], 2);
 
   const fs::path cut = dir / "cut.mcap";
   fs::copy_file(file, cut);
