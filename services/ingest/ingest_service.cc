@@ -106,6 +106,7 @@ void IngestService::OnConfigure(YamlFields& f) {
   f.GetInt("max_attempts", 1, 1000, &o.ingest.max_attempts);
   f.GetUint64("commit_chunk_bytes", 1024, 1 << 20, &o.commit_chunk_bytes);
   f.GetNumber("commit_timeout_s", 0.1, 1e6, &o.commit_timeout_s);
+  f.GetNumber("commit_resend_s", 0.1, 1e6, &o.commit_resend_s);
   f.GetNumber("summarize_timeout_s", 0.1, 1e6, &o.summarize_timeout_s);
   f.GetNumber("status_period_s", 0.01, 3600.0, &o.status_period_s);
   f.GetBool("keep_sorties", &o.keep_sorties);
@@ -115,7 +116,7 @@ void IngestService::OnConfigure(YamlFields& f) {
   spool_ = std::make_unique<UploadSpool>(o.spool);
   io_ = std::make_unique<Io>(participant(), dds::Partitions{o.partitions});
   replica_ = std::make_unique<service::MapReplica>(participant(), name());
-  commits_ = std::make_unique<service::CommitSender>(participant(), name(), o.commit_chunk_bytes);
+  commits_ = std::make_unique<service::CommitSender>(participant(), name(), o.commit_chunk_bytes, o.commit_resend_s);
   Watch(io_->chunks);
   Watch(io_->results);
   Watch(commits_->result_reader());
@@ -144,7 +145,8 @@ std::string IngestService::EffectiveOptions() const {
     << "\nsolver: " << summarization::SolverName(options_.ingest.summarization.solver)
     << "\ntime_limit_s: " << options_.ingest.summarization.time_limit_s
     << "\nmax_attempts: " << options_.ingest.max_attempts << "\ncommit_chunk_bytes: " << options_.commit_chunk_bytes
-    << "\ncommit_timeout_s: " << options_.commit_timeout_s << "\nsummarize_timeout_s: " << options_.summarize_timeout_s
+    << "\ncommit_timeout_s: " << options_.commit_timeout_s << "\ncommit_resend_s: " << options_.commit_resend_s
+    << "\nsummarize_timeout_s: " << options_.summarize_timeout_s
     << "\nstatus_period_s: " << options_.status_period_s
     << "\nkeep_sorties: " << (options_.keep_sorties ? "true" : "false");
   return s.str();
@@ -162,7 +164,8 @@ nlohmann::json IngestService::Detail() const {
           {"uploads_committed", uploads_committed_},
           {"uploads_failed", uploads_failed_},
           {"stale_redone", stale_redone_},
-          {"commits_sent", commits_ ? commits_->commits_sent() : 0}};
+          {"commits_sent", commits_ ? commits_->commits_sent() : 0},
+          {"commits_resent", commits_ ? commits_->resends() : 0}};
 }
 
 void IngestService::Publish(const std::string& upload_id) {
@@ -396,6 +399,7 @@ void IngestService::Tick(int64_t now_ns) {
   now_ns_ = now_ns;
   if (!replica_) return;
   replica_->Tick(now_ns);
+  commits_->Tick(now_ns);
   if (job_ && job_->deadline_ns && now_ns > *job_->deadline_ns) {
     if (job_->phase == Job::Phase::kCommitting) {
       commits_->Abandon();

@@ -18,7 +18,10 @@
 // summarizer. The status then becomes committed with the report `perennial ingest` prints
 // (ingest::IngestJson; "summarization" is the summarizer's report), or failed with the reason.
 //
-// A commit the ingest had sent when it died may have gone through: a restarted ingest that finds
+// A commit unanswered is sent again (service::CommitSender: when a map store started since, and
+// every commit_resend_s) until commit_timeout_s after it was first sent; the store applies it
+// once, so a store that died while the commit was in flight loses nothing and commits nothing
+// twice. A commit the ingest had sent when it died may have gone through: a restarted ingest that finds
 // the session in the map does not commit it again (the upload fails with that reason, since its
 // report was lost).
 #include <cstdint>
@@ -44,6 +47,7 @@ struct IngestServiceOptions {
   ingest::IngestOptions ingest;
   uint64_t commit_chunk_bytes = 60000;
   double commit_timeout_s = 300.0;     // for the store's answer to a commit
+  double commit_resend_s = 30.0;       // a commit unanswered this long is sent again
   double summarize_timeout_s = 900.0;  // for the summarizer's answer
   double status_period_s = 1.0;        // statuses of uploads that are receiving chunks
   bool keep_sorties = false;           // keep a committed sortie's file in the spool

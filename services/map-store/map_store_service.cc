@@ -1,5 +1,6 @@
 #include "map_store_service.h"
 
+#include <cstdio>
 #include <filesystem>
 #include <sstream>
 
@@ -74,6 +75,7 @@ nlohmann::json MapStoreService::Detail() const {
           {"landmarks", map.landmarks().size()},
           {"sessions", map.sessions().size()},
           {"commits_applied", commits_applied_},
+          {"commits_already_applied", commits_already_applied_},
           {"commits_stale", commits_stale_},
           {"commits_refused", commits_refused_},
           {"snapshots_sent", snapshots_sent_},
@@ -158,12 +160,13 @@ void MapStoreService::Tick(int64_t now_ns) {
   SendQueued();
 }
 
-void MapStoreService::Reply(const std::string& commit_id, bool accepted, bool stale, const std::string& reason) {
+void MapStoreService::Reply(const std::string& commit_id, bool accepted, bool stale, const std::string& reason,
+                            std::optional<map::MapVersion> version) {
   msg::CommitResult r;
   r.commit_id = commit_id;
   r.accepted = accepted;
   r.stale = stale;
-  r.map_version = static_cast<uint64_t>(history_.back()->version());
+  r.map_version = static_cast<uint64_t>(version.value_or(history_.back()->version()));
   r.reason = reason;
   io_->results.Write(r);
   CountOut();
@@ -195,7 +198,19 @@ void MapStoreService::OnCommitChunk(const msg::CommitRequest& request) {
     Reply(request.commit_id, false, false, e.what());
     throw;
   }
-  const map::CommitOutcome outcome = map::ApplyCommit(*store_, commit);
+  map::WriteOptions write;
+  write.commit_id = request.commit_id;
+  const map::CommitOutcome outcome = map::ApplyCommit(*store_, commit, write);
+  if (outcome.already_applied) {
+    // Its sender had no answer: the store that applied it died before answering (or this one's
+    // answer is late). The map is not touched.
+    ++commits_already_applied_;
+    std::fprintf(stderr, "%s: commit %s of %s was applied already, as version %lld: answered again\n",
+                 name().c_str(), request.commit_id.c_str(), request.sender.c_str(),
+                 static_cast<long long>(outcome.version));
+    Reply(request.commit_id, true, false, "", outcome.version);
+    return;
+  }
   if (!outcome.applied) {
     if (outcome.stale) ++commits_stale_; else ++commits_refused_;
     Reply(request.commit_id, false, outcome.stale, outcome.reason);

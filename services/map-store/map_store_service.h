@@ -8,7 +8,10 @@
 //
 // A commit is applied in one transaction against the version it was computed on (map::ApplyCommit:
 // an observation session commutes, a stale rich session or removal is refused as stale and its
-// sender redoes it). The last `history` versions are kept in memory, so that a replica one or a
+// sender redoes it). A commit is applied once: its commit id is recorded in the map file with the
+// change, and a commit sent again (its sender had no answer: this store, or one before it on the
+// same file, died after receiving it) whose id is recorded is answered as accepted with the
+// version it made, without applying it again. The last `history` versions are kept in memory, so that a replica one or a
 // few versions behind gets a delta instead of the whole map. A commit that does not decode is
 // rejected with a result saying why; nothing stored is touched.
 #include <deque>
@@ -52,7 +55,8 @@ class MapStoreService : public service::Node {
   void Serve(const msg::MapRequest& request);
   size_t SendQueued();
   void OnCommitChunk(const msg::CommitRequest& request);
-  void Reply(const std::string& commit_id, bool accepted, bool stale, const std::string& reason);
+  void Reply(const std::string& commit_id, bool accepted, bool stale, const std::string& reason,
+             std::optional<map::MapVersion> version = std::nullopt);
 
   MapStoreOptions options_;
   std::unique_ptr<Io> io_;
@@ -60,6 +64,7 @@ class MapStoreService : public service::Node {
   std::deque<std::shared_ptr<const map::Map>> history_;  // newest last
   std::map<std::string, msg::ChunkAssembler> commits_in_progress_;
   uint64_t commits_applied_ = 0;
+  uint64_t commits_already_applied_ = 0;  // sent again, answered without applying
   uint64_t commits_stale_ = 0;
   uint64_t commits_refused_ = 0;
   uint64_t snapshots_sent_ = 0;

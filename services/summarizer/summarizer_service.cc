@@ -37,6 +37,7 @@ void SummarizerService::OnConfigure(YamlFields& f) {
   f.GetInt("max_attempts", 1, 1000, &o.max_attempts);
   f.GetUint64("commit_chunk_bytes", 1024, 1 << 20, &o.commit_chunk_bytes);
   f.GetNumber("commit_timeout_s", 0.1, 1e6, &o.commit_timeout_s);
+  f.GetNumber("commit_resend_s", 0.1, 1e6, &o.commit_resend_s);
   // The budget comes with each request; any valid one checks the rest.
   summarization::SummarizerOptions probe = o.summarizer;
   probe.problem.budget = 1;
@@ -45,7 +46,7 @@ void SummarizerService::OnConfigure(YamlFields& f) {
   options_ = o;
   io_ = std::make_unique<Io>(participant());
   replica_ = std::make_unique<service::MapReplica>(participant(), name());
-  commits_ = std::make_unique<service::CommitSender>(participant(), name(), o.commit_chunk_bytes);
+  commits_ = std::make_unique<service::CommitSender>(participant(), name(), o.commit_chunk_bytes, o.commit_resend_s);
   Watch(io_->requests);
   Watch(commits_->result_reader());
   Watch(replica_->version_reader());
@@ -58,7 +59,8 @@ std::string SummarizerService::EffectiveOptions() const {
   s << "min_per_vertex: " << p.min_landmarks_per_vertex << "\nsession_weight: " << p.session_weight
     << "\nobservation_weight: " << p.observation_weight << "\nslack_cost: " << p.slack_cost
     << "\nmip_gap: " << options_.summarizer.mip_gap << "\nmax_attempts: " << options_.max_attempts
-    << "\ncommit_chunk_bytes: " << options_.commit_chunk_bytes << "\ncommit_timeout_s: " << options_.commit_timeout_s;
+    << "\ncommit_chunk_bytes: " << options_.commit_chunk_bytes << "\ncommit_timeout_s: " << options_.commit_timeout_s
+    << "\ncommit_resend_s: " << options_.commit_resend_s;
   return s.str();
 }
 
@@ -70,7 +72,8 @@ nlohmann::json SummarizerService::Detail() const {
           {"committing", job_ && job_->committing},
           {"summaries", summaries_},
           {"failures", failures_},
-          {"stale_redone", stale_redone_}};
+          {"stale_redone", stale_redone_},
+          {"commits_resent", commits_ ? commits_->resends() : 0}};
 }
 
 void SummarizerService::Answer(bool ok, uint64_t map_version, const std::string& result_json,
@@ -181,6 +184,7 @@ void SummarizerService::Tick(int64_t now_ns) {
   now_ns_ = now_ns;
   if (!replica_) return;
   replica_->Tick(now_ns);
+  commits_->Tick(now_ns);
   if (job_ && job_->deadline_ns && now_ns > *job_->deadline_ns) {
     commits_->Abandon();
     job_->committing = false;

@@ -13,7 +13,9 @@
 // (summarization::RemovalCommit). A removal the store refuses as stale (another writer came
 // between) is solved again on the map the replica then holds, up to max_attempts. The result
 // carries the report `perennial summarize` prints (summarization::SummaryJson) and the map version
-// after the removal; a map within the budget is answered at once, without a commit.
+// after the removal; a map within the budget is answered at once, without a commit. A removal
+// unanswered is sent again (service::CommitSender: when a map store started since, and every
+// commit_resend_s) until commit_timeout_s; the store applies it once.
 #include <cstdint>
 #include <deque>
 #include <memory>
@@ -34,6 +36,7 @@ struct SummarizerServiceOptions {
   int max_attempts = 3;
   uint64_t commit_chunk_bytes = 60000;
   double commit_timeout_s = 300.0;
+  double commit_resend_s = 30.0;  // a removal unanswered this long is sent again
 };
 
 class SummarizerService : public service::Node {

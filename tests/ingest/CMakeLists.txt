@@ -10,3 +10,6 @@ perennial_add_test(ingest_service SOURCES ingest_service_test.cc
   LINK perennial::ingest_service perennial::summarizer_service perennial::map_store_service
        nlohmann_json::nlohmann_json LABELS ingest)
 add_dependencies(test_ingest_service perennial)
+# A commit sent until answered and applied once: the map file's record of applied commit ids
+# (map::ApplyCommit) and the commit writer's resends (service::CommitSender), on loopback DDS.
+perennial_add_test(ingest_commit_once SOURCES commit_once_test.cc LINK perennial::service perennial::map LABELS ingest)

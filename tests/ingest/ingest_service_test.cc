@@ -6,7 +6,10 @@
 //  - an upload cut short resumes after the ingest restarted, from the chunks its spool kept;
 //  - a rich session prepared, and a removal solved, on a version that another writer moved on
 //    are refused by the store and prepared again (stepped: each service spins only when the test
-//    says so).
+//    says so);
+//  - a map store that dies while a commit is in flight (its chunks received, not applied; or
+//    applied, not answered) and a new store on the same file: the commit is sent again and the
+//    map holds the change once (stepped).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -412,6 +415,217 @@ TEST_F(IngestMesh, ARemovalMadeStaleByAnotherWriterIsSolvedAgain) {
   EXPECT_EQ(report.at("landmarks_before"), night.landmarks_total);
   const map::Map m = map::MapStore::Open(map_path, map::OpenMode::kReadOnly).Load();
   EXPECT_EQ(m.version(), 4);
+  EXPECT_EQ(m.landmarks().size(), budget);
+}
+
+
+// What the map store receives of the commits: a reader of the commit topic beside the store's,
+// which reassembles each commit as the store would.
+struct CommitEars {
+  explicit CommitEars(const dds::Participant& p) : topic(p, dds::topics::kMapCommit), reader(p, topic) {}
+  // Takes what arrived; returns whether a commit is whole (the first one, kept in `id`, `bytes`).
+  bool Whole() {
+    for (msg::CommitRequest& c : reader.Take()) {
+      if (!id.empty() && c.commit_id != id) continue;
+      id = c.commit_id;
+      assembler.Add(std::move(c.payload));
+    }
+    if (bytes.empty() && assembler.complete()) bytes = assembler.Take();
+    return !bytes.empty();
+  }
+  dds::Topic<msg::CommitRequest> topic;
+  dds::Reader<msg::CommitRequest> reader;
+  msg::ChunkAssembler assembler{"commit"};
+  std::string id;
+  std::vector<uint8_t> bytes;
+};
+
+// The vehicle car-1's side of an upload, written by the test as `perennial upload` would.
+struct Car {
+  explicit Car(const dds::Participant& p)
+      : chunk_topic(p, dds::topics::kUploadChunk),
+        status_topic(p, dds::topics::kUploadStatus),
+        chunks(p, chunk_topic, dds::VehiclePartition("car-1")),
+        statuses(p, status_topic, dds::VehiclePartition("car-1")) {}
+  void Upload(const fs::path& sortie, const std::string& upload_id) {
+    ASSERT_TRUE(chunks.WaitForReaders(1, kPatience));
+    for (const msg::Chunk& piece : msg::SplitIntoChunks(FileBytes(sortie), 60000)) {
+      msg::SortieChunk c;
+      c.upload_id = upload_id;
+      c.vehicle_id = "car-1";
+      c.sortie_name = sortie.filename().string();
+      c.chunk = piece;
+      ASSERT_TRUE(chunks.TryWrite(c));
+    }
+  }
+  // The final status of `upload_id`, once it came.
+  std::optional<msg::UploadStatus> Done(const std::string& upload_id) {
+    for (msg::UploadStatus& s : statuses.Take()) {
+      if (s.upload_id == upload_id && s.state >= msg::UploadState::kCommitted) done = s;
+    }
+    return done;
+  }
+  dds::Topic<msg::SortieChunk> chunk_topic;
+  dds::Topic<msg::UploadStatus> status_topic;
+  dds::Writer<msg::SortieChunk> chunks;
+  dds::Reader<msg::UploadStatus> statuses;
+  std::optional<msg::UploadStatus> done;
+};
+
+// The map store dies while an ingest's commit is in flight, and a new store opens the same file:
+// the night (a rich session on the first 40 frames of the midday, version 1) is uploaded; only the
+// ingest spins until the store's reader holds every chunk of its commit, so the store never
+// applies it. The commit timeout (10 s) is longer than the test may take.
+class StoreRestart : public IngestMesh {
+ protected:
+  void SetUp() override {
+    IngestMesh::SetUp();
+    if (HasFatalFailure()) return;
+    map_path_ = run_ / "restart.db";
+    mapping::UpdateOptions first;
+    first.frames = io::ParseFrameSlice("0:40");
+    mapping::UpdateMapFile(map_path_, Sorties().front(), first);
+    // What one ingest of the night makes of this map, on a copy.
+    const fs::path copy = run_ / "single.db";
+    fs::copy_file(map_path_, copy);
+    single_ = mapping::UpdateMapFile(copy, Sorties().back());
+    single_sessions_ = map::MapStore::Open(copy, map::OpenMode::kReadOnly).Load().sessions().size();
+    ASSERT_EQ(single_.version, 2);
+
+    ears_ = std::make_unique<CommitEars>(*participant_);
+    car_ = std::make_unique<Car>(*participant_);
+    StartStore(map_path_);
+    StartIngest("commit_timeout_s: 10");
+    SpinUntil([&] { return ingest_->Detail().at("map_version") == 1; });
+    if (HasFatalFailure()) return;
+    car_->Upload(Sorties().back(), "car-1/night");
+    if (HasFatalFailure()) return;
+    SpinUntil([&] { return ears_->Whole(); }, {ingest_}, {&ears_->reader});
+    if (HasFatalFailure()) return;
+    ASSERT_EQ(ingest_->Detail().at("phase"), "committing");
+  }
+  // Everyone spins until the upload is committed or failed.
+  msg::UploadStatus Outcome() {
+    SpinUntil([&] { return car_->Done("car-1/night").has_value(); }, {}, {&car_->statuses});
+    return car_->done.value_or(msg::UploadStatus{});
+  }
+  // The map holds the night once: as many sessions and landmarks as after a single ingest.
+  void ExpectTheNightOnce(const msg::UploadStatus& done) {
+    ASSERT_EQ(done.state, msg::UploadState::kCommitted) << done.error;
+    const json report = json::parse(done.result_json);
+    EXPECT_EQ(report.at("kind"), "rich");
+    EXPECT_EQ(report.at("version"), 2);
+    EXPECT_EQ(report.at("session_id"), 2);
+    EXPECT_EQ(report.at("landmarks_total"), single_.landmarks_total);
+    const map::Map m = map::MapStore::Open(map_path_, map::OpenMode::kReadOnly).Load();
+    EXPECT_EQ(m.version(), 2);
+    EXPECT_EQ(m.sessions().size(), single_sessions_);
+    EXPECT_EQ(m.landmarks().size(), single_.landmarks_total);
+    EXPECT_EQ(m.observations().size(), map::MapStore::Open(run_ / "single.db", map::OpenMode::kReadOnly)
+                                           .Load().observations().size());
+  }
+
+  fs::path map_path_;
+  mapping::UpdateResult single_;
+  size_t single_sessions_ = 0;
+  std::unique_ptr<CommitEars> ears_;
+  std::unique_ptr<Car> car_;
+};
+
+// The store dies with the chunks received and the commit not applied: the ingest resends the
+// commit to the new store, which applies it; the upload is committed with the night once.
+TEST_F(StoreRestart, ACommitTheStoreDiedBeforeApplyingIsResentToTheNewStoreAndAppliedOnce) {
+  Remove(store_);  // its node destroyed, the commit's chunks with it, as if killed
+  StartStore(map_path_);
+  const auto start = Clock::now();
+  const msg::UploadStatus done = Outcome();
+  if (HasFatalFailure()) return;
+  ExpectTheNightOnce(done);
+  EXPECT_LT(Clock::now() - start, std::chrono::seconds(10)) << "not before the commit timeout";
+  EXPECT_GE(ingest_->Detail().at("commits_resent"), 1);
+}
+
+// The store dies after it applied the commit, before its answer left: the test applies the
+// chunks the store received (map::ApplyCommit under their commit id, as the store does) and
+// removes the store unanswered. The new store answers the resent commit as already applied; the
+// map holds the night once, and no second session is prepared.
+TEST_F(StoreRestart, ACommitTheStoreAppliedButDidNotAnswerIsAnsweredAsAlreadyAppliedNotAppliedTwice) {
+  Remove(store_);
+  {
+    map::MapStore store = map::MapStore::Open(map_path_, map::OpenMode::kOpenExisting);
+    const map::Commit commit =
+        map::DecodeCommit(std::string_view(reinterpret_cast<const char*>(ears_->bytes.data()), ears_->bytes.size()));
+    map::WriteOptions write;
+    write.commit_id = ears_->id;
+    const map::CommitOutcome applied = map::ApplyCommit(store, commit, write);
+    ASSERT_TRUE(applied.applied) << applied.reason;
+    ASSERT_EQ(applied.version, 2);
+  }
+  StartStore(map_path_);
+  const msg::UploadStatus done = Outcome();
+  if (HasFatalFailure()) return;
+  ExpectTheNightOnce(done);
+  EXPECT_EQ(ingest_->Detail().at("stale_redone"), 0);
+  EXPECT_GE(ingest_->Detail().at("commits_resent"), 1);
+  EXPECT_EQ(store_->Detail().at("commits_already_applied"), 1);
+  EXPECT_EQ(store_->Detail().at("commits_applied"), 0);
+}
+
+
+// Stepped: the summarizer's removal (the night's map back to the midday's size) is sent; only
+// the summarizer spins until the store's reader holds every chunk of it; the store dies unapplied
+// and a new one opens the same file. The summarizer sends the removal again; it is applied once.
+TEST_F(IngestMesh, ARemovalTheStoreDiedBeforeApplyingIsResentToTheNewStoreAndAppliedOnce) {
+  const fs::path map_path = run_ / "removal_restart.db";
+  mapping::UpdateOptions options;
+  options.frames = io::ParseFrameSlice("0:40");
+  const size_t budget = mapping::UpdateMapFile(map_path, Sorties().front(), options).landmarks_total;
+  const mapping::UpdateResult night = mapping::UpdateMapFile(map_path, Sorties().back(), options);
+  ASSERT_GT(night.landmarks_total, budget);
+  CommitEars ears(*participant_);
+  StartStore(map_path);
+  SummarizerService* summarizer =
+      Add(Started<SummarizerService>(*participant_, "summarizer", "commit_timeout_s: 10"));
+  SpinUntil([&] { return summarizer->Detail().at("map_version") == 2; });
+  if (HasFatalFailure()) return;
+
+  dds::Topic<msg::SummarizeRequest> request_topic(*participant_, dds::topics::kSummarizeRequest);
+  dds::Topic<msg::SummarizeResult> result_topic(*participant_, dds::topics::kSummarizeResult);
+  dds::Writer<msg::SummarizeRequest> requests(*participant_, request_topic);
+  dds::Reader<msg::SummarizeResult> results(*participant_, result_topic);
+  ASSERT_TRUE(requests.WaitForReaders(1, kPatience));
+  msg::SummarizeRequest request;
+  request.request_id = "after-the-night";
+  request.map_id = "removal_restart";
+  request.map_version = 2;
+  request.budget = budget;
+  request.time_limit_s = 30.0;
+  requests.Write(request);
+  SpinUntil([&] { return ears.Whole(); }, {summarizer}, {&ears.reader});
+  if (HasFatalFailure()) return;
+  ASSERT_EQ(summarizer->Detail().at("committing"), true);
+  Remove(store_);
+  StartStore(map_path);
+
+  std::optional<msg::SummarizeResult> result;
+  SpinUntil(
+      [&] {
+        for (msg::SummarizeResult& r : results.Take()) {
+          if (r.request_id == request.request_id) result = r;
+        }
+        return result.has_value();
+      },
+      {}, {&results});
+  if (HasFatalFailure()) return;
+  ASSERT_TRUE(result->ok) << result->error;
+  EXPECT_EQ(result->map_version, 3u);
+  EXPECT_GE(summarizer->Detail().at("commits_resent"), 1);
+  EXPECT_EQ(summarizer->Detail().at("stale_redone"), 0);
+  const json report = json::parse(result->result_json);
+  EXPECT_EQ(report.at("version"), 3);
+  EXPECT_EQ(report.at("kept"), budget);
+  const map::Map m = map::MapStore::Open(map_path, map::OpenMode::kReadOnly).Load();
+  EXPECT_EQ(m.version(), 3);
   EXPECT_EQ(m.landmarks().size(), budget);
 }
 

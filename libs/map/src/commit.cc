@@ -4,10 +4,12 @@
 #include <limits>
 #include <set>
 
+#include "applied_commits.h"
 #include "payload.h"
 #include "perennial/common/error.h"
 #include "perennial/map/pb/commit.pb.h"
 #include "records_pb.h"
+#include "sqlite_db.h"
 
 namespace perennial::map {
 namespace {
@@ -139,6 +141,42 @@ std::string Stale(const std::string& what, MapVersion base, MapVersion current) 
 
 }  // namespace
 
+CommitAlreadyAppliedError::CommitAlreadyAppliedError(const std::string& commit_id, MapVersion version)
+    : Error("commit " + commit_id + " was applied already, as version " + std::to_string(version)),
+      commit_id_(commit_id),
+      version_(version) {}
+
+namespace {
+
+CommitOutcome AlreadyApplied(const CommitAlreadyAppliedError& e) {
+  CommitOutcome outcome;
+  outcome.applied = true;
+  outcome.already_applied = true;
+  outcome.version = e.version();
+  return outcome;
+}
+
+}  // namespace
+
+namespace internal {
+
+void RecordCommitId(Db* db, const std::string& commit_id, MapVersion stored_version) {
+  if (commit_id.empty()) return;
+  const std::string key = "applied_commit:" + commit_id;
+  {
+    Statement s(db, "SELECT value FROM meta WHERE key = ?");
+    s.Bind(1, std::string_view(key));
+    if (s.Step()) throw CommitAlreadyAppliedError(commit_id, s.Int(0));
+  }
+  if (sqlite3_get_autocommit(db->handle()) != 0) return;  // no transaction: nothing is written
+  Statement s(db, "INSERT INTO meta (key, value) VALUES (?, ?)");
+  s.Bind(1, std::string_view(key));
+  s.Bind(2, stored_version + 1);
+  s.Run();
+}
+
+}  // namespace internal
+
 std::string EncodeCommit(const Commit& commit) {
   pb::Commit c;
   c.set_base_version(commit.base_version);
@@ -206,6 +244,8 @@ CommitOutcome ApplyCommit(MapStore& store, const Commit& commit, const WriteOpti
       outcome.stale = ids.version != base + 1;
       outcome.version = ids.version;
       outcome.session = ids.session;
+    } catch (const CommitAlreadyAppliedError& e) {
+      return AlreadyApplied(e);
     } catch (const MissingLandmarkError& e) {
       // At its own base version, a mark of a landmark the map lacks is a bad commit.
       outcome.version = store.version();
@@ -233,6 +273,8 @@ CommitOutcome ApplyCommit(MapStore& store, const Commit& commit, const WriteOpti
           removal->description, write);
     }
     outcome.applied = true;
+  } catch (const CommitAlreadyAppliedError& e) {
+    return AlreadyApplied(e);
   } catch (const StaleVersionError& e) {
     outcome.stale = true;
     outcome.version = e.actual();

@@ -12,6 +12,7 @@
 #include <type_traits>
 
 #include "perennial/common/error.h"
+#include "applied_commits.h"
 #include "perennial/map/invariants.h"
 #include "sqlite_db.h"
 
@@ -344,9 +345,18 @@ std::vector<VersionRecord> MapStore::Versions() const {
 
 namespace {
 
-void RequireWritable(const MapStore& store) {
+// Before a mutation computes anything. A map opened for writing can still be read-only: SQLite
+// opens a file it may not write (permissions, a read-only file system) for reading only.
+void RequireWritable(const MapStore& store, Db* db) {
   if (store.read_only()) {
     throw InputError("map file " + store.path().string() + " was opened read-only");
+  }
+  if (sqlite3_db_readonly(db->handle(), "main") == 1) {
+    const std::string problem = internal::WriteProblem(store.path());
+    throw InputError(
+        "map file " + store.path().string() + " cannot be written: " +
+        (problem.empty() ? std::string("SQLite opened it for reading only") : problem) +
+        "; nothing was written, the map stays at its version");
   }
 }
 
@@ -387,6 +397,7 @@ void CommitVersion(Db* db, MapVersion version, const std::string& description) {
 // options expect another one.
 MapVersion StoredVersion(Db* db, const WriteOptions& options) {
   const MapVersion version = ReadMetaInt(db, "map_version");
+  internal::RecordCommitId(db, options.commit_id, version);  // before staleness: commit.h
   if (options.expected_version && *options.expected_version != version) {
     throw StaleVersionError(*options.expected_version, version);
   }
@@ -508,7 +519,7 @@ void CheckRichSessionInput(const RichSessionInput& input) { CheckRich(input); }
 
 RichSessionIds MapStore::AddRichSession(const RichSessionInput& input,
                                         const WriteOptions& options) {
-  RequireWritable(*this);
+  RequireWritable(*this, impl_->db.get());
   const std::string label = "rich session '" + input.session.name + "'";
   const auto [poses, new_observed, order, existing, reobserved] = CheckRich(input);
 
@@ -646,7 +657,7 @@ void CheckObservationSessionInput(const ObservationSessionInput& input) { CheckO
 
 ObservationSessionIds MapStore::AddObservationSession(const ObservationSessionInput& input,
                                                       const WriteOptions& options) {
-  RequireWritable(*this);
+  RequireWritable(*this, impl_->db.get());
   const std::vector<LandmarkId> ids = CheckObservation(input);
   const std::string label = "observation session '" + input.session.name + "'";
 
@@ -678,7 +689,7 @@ ObservationSessionIds MapStore::AddObservationSession(const ObservationSessionIn
 
 MapVersion MapStore::RemoveLandmarks(const std::set<LandmarkId>& landmarks,
                                      const std::string& description, const WriteOptions& options) {
-  RequireWritable(*this);
+  RequireWritable(*this, impl_->db.get());
   Db* db = impl_->db.get();
   if (landmarks.empty()) return StoredVersion(db, options);
   for (const LandmarkId id : landmarks) {

@@ -14,6 +14,13 @@ namespace perennial::map::internal {
 
 class Statement;
 
+// Why this process cannot write the map file at `path` or create its -wal and -shm files next to
+// it (a read-only file system, the file's or its folder's permissions), as far as the file system
+// tells; empty when it finds nothing. Does not open the file.
+std::string WriteProblem(const std::filesystem::path& path);
+// "N bytes free on its file system", or empty when unknown.
+std::string FreeSpace(const std::filesystem::path& path);
+
 class Db {
  public:
   // `flags` as for sqlite3_open_v2 (SQLITE_OPEN_READONLY, ...).

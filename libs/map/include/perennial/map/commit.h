@@ -10,6 +10,12 @@
 //  - a rich session (its vertices were posed, its landmarks triangulated and its re-observations
 //    matched against the base version) and a removal (the summarizer chose it on the base version
 //    for the budget) are refused as stale: the writer prepares them again on the current map.
+//
+// A commit may reach the store more than once (its sender sends it again when the answer does
+// not come: the store died before applying it, or after applying it but before answering). Under
+// its commit id (WriteOptions::commit_id) it is applied once: the file records the ids of the
+// commits it applied, in the transaction of each change, and a commit whose id is recorded is
+// answered as applied already, with the version it made, whatever the map's version now.
 #include <string>
 #include <string_view>
 #include <variant>
@@ -46,6 +52,9 @@ Commit DecodeCommit(std::string_view bytes);
 // What became of a commit: an expected outcome, not an error.
 struct CommitOutcome {
   bool applied = false;
+  // Applied before, under the same commit id (WriteOptions::commit_id): nothing was written now;
+  // version is the one it made then, session is not known. Set together with applied.
+  bool already_applied = false;
   // The store's version was not the commit's base version. An applied observation session can be
   // stale too (its marks commute).
   bool stale = false;
@@ -54,8 +63,24 @@ struct CommitOutcome {
   std::string reason;      // why it was refused; empty when applied
 };
 
+// A mutation found its WriteOptions::commit_id recorded: the commit was applied before, making
+// `version`.
+class CommitAlreadyAppliedError : public Error {
+ public:
+  CommitAlreadyAppliedError(const std::string& commit_id, MapVersion version);
+  const std::string& commit_id() const { return commit_id_; }
+  MapVersion version() const { return version_; }
+
+ private:
+  std::string commit_id_;
+  MapVersion version_;
+};
+
 // Applies `commit` to `store` in one transaction of the store when the store's version is the
-// commit's base version (checked inside that transaction). Otherwise:
+// commit's base version (checked inside that transaction). With options.commit_id, a commit
+// applied before under that id is not applied again: the outcome is applied and
+// already_applied, with the version it made (checked first, so a commit the map has moved past
+// since it applied it is not stale). Otherwise:
 //  - an observation session is applied all the same, unless a landmark it marks no longer exists:
 //    then it is refused (stale) and nothing is written;
 //  - a rich session or a removal is refused (stale) without writing;

@@ -130,6 +130,11 @@ struct WriteOptions {
   // transaction (so no other commit can come between), and otherwise throws StaleVersionError
   // without writing: a change computed on an older version is not applied blindly.
   std::optional<MapVersion> expected_version;
+  // When not empty, the id of the commit this mutation applies (map/commit.h): recorded in the
+  // file in the mutation's transaction, and checked before expected_version: a mutation whose id
+  // is recorded already writes nothing and throws CommitAlreadyAppliedError (commit.h) naming
+  // the version it made, so a commit sent again is not applied twice.
+  std::string commit_id;
 };
 
 // A mutation with WriteOptions::expected_version found the map at another version.
@@ -191,6 +196,14 @@ class MapStore {
   // the file exists for kCreate, is not an SQLite database, is an SQLite database of another
   // application, holds a newer schema than this build supports, or is corrupt (the message names
   // the path and the problem).
+  //
+  // kOpenExisting of a file this process may not write (its permissions, a read-only file system)
+  // opens it for reading, as SQLite does: it loads, and each mutation throws InputError before
+  // writing, naming the file and the cause. A write-ahead-log map cannot be opened at all, in any
+  // mode, where SQLite can neither find nor create its -shm file (a read-only folder or file
+  // system): InputError naming the folder or the file system. A mutation that finds the disk full
+  // throws Error ("disk full", the free space) and leaves the previous version intact; the same
+  // store can commit it once there is room.
   static MapStore Open(const std::filesystem::path& path, OpenMode mode,
                        const StoreOptions& options = {});
 
