@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iostream>
@@ -230,6 +231,56 @@ TEST_F(QuickScenario, LandmarkKeypointsReprojectWithinThePixelNoise) {
   // landmarks.csv positions are rounded to millimetres (a few hundredths of a pixel at 1 m).
   const double rms = std::sqrt(sum2 / static_cast<double>(n));
   EXPECT_NEAR(rms, 0.6 * std::sqrt(2.0), 0.1);
+}
+
+// The per-observation descriptor noise, asserted on the descriptors themselves: two observations
+// of one landmark in one sortie (one condition, so one condition descriptor) are two independent
+// noisy copies of it. By day each flips about 512 p bits, p = descriptor_noise (0.03) x (1 +
+// distance / range), so p is in [0.03, 0.06] and two copies differ in about 2 x 512 p (1 - p):
+// 30 to 58 bits. Without the noise they would be equal; a clutter keypoint is unrelated (~256).
+TEST_F(QuickScenario, TwoObservationsOfALandmarkDifferByTheDescriptorNoise) {
+  const Sortie& noon = (*sorties_)[0];
+  std::map<int64_t, std::vector<uint8_t>> first;
+  std::vector<int> same, clutter;
+  std::vector<uint8_t> a_clutter;
+  const auto hamming = [](const uint8_t* a, const uint8_t* b, size_t bytes) {
+    int bits = 0;
+    for (size_t i = 0; i < bytes; ++i) bits += __builtin_popcount(static_cast<unsigned>(a[i] ^ b[i]));
+    return bits;
+  };
+  for (size_t k = 0; k < noon.frames.size(); ++k) {
+    for (size_t c = 0; c < noon.frames[k].cameras.size(); ++c) {
+      const msg::CameraFeatures& f = noon.frames[k].cameras[c];
+      ASSERT_EQ(f.descriptor_bytes, 64u);
+      for (size_t i = 0; i < f.count(); ++i) {
+        const uint8_t* d = f.descriptors.data() + i * f.descriptor_bytes;
+        const int64_t id = noon.associations[k].cameras[c].landmark_ids[i];
+        if (id < 0) {
+          if (a_clutter.empty()) {
+            a_clutter.assign(d, d + f.descriptor_bytes);
+          } else if (clutter.size() < 2000) {
+            clutter.push_back(hamming(d, a_clutter.data(), f.descriptor_bytes));
+          }
+          continue;
+        }
+        const auto [it, inserted] = first.try_emplace(id, d, d + f.descriptor_bytes);
+        if (!inserted) same.push_back(hamming(d, it->second.data(), f.descriptor_bytes));
+      }
+    }
+  }
+  ASSERT_GT(same.size(), 1000u);
+  ASSERT_GT(clutter.size(), 100u);
+  const auto median = [](std::vector<int> v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  const int noise = median(same), unrelated = median(clutter);
+  std::cout << "two observations of one landmark: median " << noise << " bits apart; clutter: " << unrelated << "\n";
+  // The bounds of the model above, widened by two bits for the sampling of the flip counts.
+  EXPECT_GE(noise, 28);
+  EXPECT_LE(noise, 60);
+  EXPECT_NEAR(unrelated, 256, 16);  // 512 fair bits: sd 11
+  EXPECT_EQ(std::count(same.begin(), same.end(), 0), 0) << "a noise-free observation";
 }
 
 // Landmarks observed in a sortie, and its landmark and total keypoint counts.
