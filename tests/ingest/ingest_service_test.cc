@@ -183,6 +183,41 @@ class IngestMesh : public ::testing::Test {
     ASSERT_TRUE(result->accepted) << result->reason;
     ASSERT_EQ(result->map_version, static_cast<uint64_t>(base + 1));
   }
+  // The ingest's side of a summarization: its request, and the summarizer's answer to it.
+  struct SummarizeClient {
+    explicit SummarizeClient(const dds::Participant& p)
+        : request_topic(p, dds::topics::kSummarizeRequest),
+          result_topic(p, dds::topics::kSummarizeResult),
+          requests(p, request_topic),
+          results(p, result_topic) {}
+    dds::Topic<msg::SummarizeRequest> request_topic;
+    dds::Topic<msg::SummarizeResult> result_topic;
+    dds::Writer<msg::SummarizeRequest> requests;
+    dds::Reader<msg::SummarizeResult> results;
+    msg::SummarizeRequest request;
+    std::optional<msg::SummarizeResult> result;
+  };
+  // Asks for `map_id` at `version` to be summarized to `budget` (30 s limit).
+  void SendSummarizeRequest(SummarizeClient& c, const std::string& map_id, uint64_t version, uint64_t budget) {
+    ASSERT_TRUE(c.requests.WaitForReaders(1, kPatience));
+    c.request.request_id = "after-the-night";
+    c.request.map_id = map_id;
+    c.request.map_version = version;
+    c.request.budget = budget;
+    c.request.time_limit_s = 30.0;
+    c.requests.Write(c.request);
+  }
+  // Spins every node until the answer to c.request came.
+  void WaitForSummarizeResult(SummarizeClient& c) {
+    SpinUntil(
+        [&] {
+          for (msg::SummarizeResult& r : c.results.Take()) {
+            if (r.request_id == c.request.request_id) c.result = r;
+          }
+          return c.result.has_value();
+        },
+        {}, {&c.results});
+  }
   testing::CommandResult Upload(const fs::path& sortie, const std::string& extra = "") {
     return RunCommand(ShellQuote(testing::PerennialBin().string()) + " upload --quiet --sortie " +
                       ShellQuote(sortie.string()) + " --vehicle car-1 --wait 30 --timeout 300 --tag " + tag_ + " " +
@@ -379,32 +414,16 @@ TEST_F(IngestMesh, ARemovalMadeStaleByAnotherWriterIsSolvedAgain) {
   CommitFromAnotherWriter(map_path, "removal", 2);
   if (HasFatalFailure()) return;
 
-  dds::Topic<msg::SummarizeRequest> request_topic(*participant_, dds::topics::kSummarizeRequest);
-  dds::Topic<msg::SummarizeResult> result_topic(*participant_, dds::topics::kSummarizeResult);
-  dds::Writer<msg::SummarizeRequest> requests(*participant_, request_topic);
-  dds::Reader<msg::SummarizeResult> results(*participant_, result_topic);
-  ASSERT_TRUE(requests.WaitForReaders(1, kPatience));
-  msg::SummarizeRequest request;
-  request.request_id = "after-the-night";
-  request.map_id = "removal";
-  request.map_version = 2;
-  request.budget = budget;
-  request.time_limit_s = 30.0;
-  requests.Write(request);
+  SummarizeClient client(*participant_);
+  SendSummarizeRequest(client, "removal", 2, budget);
+  if (HasFatalFailure()) return;
   SpinUntil([&] { return summarizer->Detail().at("committing") == true; }, {summarizer});
   if (HasFatalFailure()) return;
   EXPECT_EQ(summarizer->Detail().at("map_version"), 2);
 
-  std::optional<msg::SummarizeResult> result;
-  SpinUntil(
-      [&] {
-        for (msg::SummarizeResult& r : results.Take()) {
-          if (r.request_id == request.request_id) result = r;
-        }
-        return result.has_value();
-      },
-      {}, {&results});
+  WaitForSummarizeResult(client);
   if (HasFatalFailure()) return;
+  const std::optional<msg::SummarizeResult>& result = client.result;
   ASSERT_TRUE(result->ok) << result->error;
   EXPECT_EQ(result->map_version, 4u);
   EXPECT_EQ(summarizer->Detail().at("stale_redone"), 1);
@@ -589,34 +608,18 @@ TEST_F(IngestMesh, ARemovalTheStoreDiedBeforeApplyingIsResentToTheNewStoreAndApp
   SpinUntil([&] { return summarizer->Detail().at("map_version") == 2; });
   if (HasFatalFailure()) return;
 
-  dds::Topic<msg::SummarizeRequest> request_topic(*participant_, dds::topics::kSummarizeRequest);
-  dds::Topic<msg::SummarizeResult> result_topic(*participant_, dds::topics::kSummarizeResult);
-  dds::Writer<msg::SummarizeRequest> requests(*participant_, request_topic);
-  dds::Reader<msg::SummarizeResult> results(*participant_, result_topic);
-  ASSERT_TRUE(requests.WaitForReaders(1, kPatience));
-  msg::SummarizeRequest request;
-  request.request_id = "after-the-night";
-  request.map_id = "removal_restart";
-  request.map_version = 2;
-  request.budget = budget;
-  request.time_limit_s = 30.0;
-  requests.Write(request);
+  SummarizeClient client(*participant_);
+  SendSummarizeRequest(client, "removal_restart", 2, budget);
+  if (HasFatalFailure()) return;
   SpinUntil([&] { return ears.Whole(); }, {summarizer}, {&ears.reader});
   if (HasFatalFailure()) return;
   ASSERT_EQ(summarizer->Detail().at("committing"), true);
   Remove(store_);
   StartStore(map_path);
 
-  std::optional<msg::SummarizeResult> result;
-  SpinUntil(
-      [&] {
-        for (msg::SummarizeResult& r : results.Take()) {
-          if (r.request_id == request.request_id) result = r;
-        }
-        return result.has_value();
-      },
-      {}, {&results});
+  WaitForSummarizeResult(client);
   if (HasFatalFailure()) return;
+  const std::optional<msg::SummarizeResult>& result = client.result;
   ASSERT_TRUE(result->ok) << result->error;
   EXPECT_EQ(result->map_version, 3u);
   EXPECT_GE(summarizer->Detail().at("commits_resent"), 1);

@@ -10,6 +10,7 @@
 
 #include <array>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -375,6 +376,20 @@ void ExpectCat(const fs::path& file) {
   EXPECT_EQ(run(" --topic /late"), late);
 }
 
+// The reader, `mcap info` and `mcap cat` all give the whole file, and say `warning` about it;
+// `more` checks the opened reader further.
+void ExpectReadDespiteTheSummary(const fs::path& file, const std::string& warning,
+                                 const std::function<void(McapReader&)>& more = {}) {
+  {
+    McapReader reader = McapReader::Open(file);
+    ExpectCompleteDefinitions(reader);
+    EXPECT_EQ(reader.status().warnings, std::vector<std::string>{warning});
+    if (more) more(reader);
+  }
+  ExpectInfo(file, {warning});
+  ExpectCat(file);
+}
+
 TEST(McapLenient, SummaryWithoutChannelRecords) {
   const fs::path dir = testing::TempDir("mcap_lenient");
   Layout layout;  // schemas in the summary, no channel
@@ -382,14 +397,7 @@ TEST(McapLenient, SummaryWithoutChannelRecords) {
   const std::string warning =
       "the summary lacks the Channel records of channels 1 (/pose), 2 (/imu), 3 (/log), 4 (/late); "
       "read them from the chunks";
-  {
-    McapReader reader = McapReader::Open(file);
-    ExpectCompleteDefinitions(reader);
-    EXPECT_EQ(reader.status().warnings, std::vector<std::string>{warning});
-    EXPECT_EQ(reader.ReadAll().size(), 16u);
-  }
-  ExpectInfo(file, {warning});
-  ExpectCat(file);
+  ExpectReadDespiteTheSummary(file, warning, [](McapReader& reader) { EXPECT_EQ(reader.ReadAll().size(), 16u); });
   if (!HasFailure()) fs::remove_all(dir);
 }
 
@@ -402,10 +410,7 @@ TEST(McapLenient, SummaryWithoutSchemaRecords) {
   const std::string warning =
       "the summary lacks the Schema records of schemas 1 (geometry_msgs/msg/Pose), 2 "
       "(sensor_msgs/msg/Imu); read them from the chunks";
-  {
-    McapReader reader = McapReader::Open(file);
-    ExpectCompleteDefinitions(reader);
-    EXPECT_EQ(reader.status().warnings, std::vector<std::string>{warning});
+  ExpectReadDespiteTheSummary(file, warning, [](McapReader& reader) {
     // Messages come with their schema.
     std::map<std::string, std::string> schema_of;
     reader.ReadMessages({}, [&](const McapMessageView& m) {
@@ -416,9 +421,7 @@ TEST(McapLenient, SummaryWithoutSchemaRecords) {
                                                              {"/imu", "sensor_msgs/msg/Imu"},
                                                              {"/log", "(none)"},
                                                              {"/late", "sensor_msgs/msg/Imu"}}));
-  }
-  ExpectInfo(file, {warning});
-  ExpectCat(file);
+  });
   if (!HasFailure()) fs::remove_all(dir);
 }
 
@@ -429,13 +432,7 @@ TEST(McapLenient, SummaryWithSomeChannelRecords) {
   const fs::path file = Write(dir, "some_channels.mcap", layout);
   const std::string warning =
       "the summary lacks the Channel records of channels 3 (/log), 4 (/late); read them from the chunks";
-  {
-    McapReader reader = McapReader::Open(file);
-    ExpectCompleteDefinitions(reader);
-    EXPECT_EQ(reader.status().warnings, std::vector<std::string>{warning});
-  }
-  ExpectInfo(file, {warning});
-  ExpectCat(file);
+  ExpectReadDespiteTheSummary(file, warning);
   if (!HasFailure()) fs::remove_all(dir);
 }
 
@@ -449,13 +446,7 @@ TEST(McapLenient, SummaryWithoutDefinitionsKeptOutsideChunks) {
       "the summary lacks the Channel records of channels 1 (/pose), 2 (/imu), 3 (/log), 4 (/late) "
       "and the Schema records of schemas 1 (geometry_msgs/msg/Pose), 2 (sensor_msgs/msg/Imu); read "
       "them from the data section";
-  {
-    McapReader reader = McapReader::Open(file);
-    ExpectCompleteDefinitions(reader);
-    EXPECT_EQ(reader.status().warnings, std::vector<std::string>{warning});
-  }
-  ExpectInfo(file, {warning});
-  ExpectCat(file);
+  ExpectReadDespiteTheSummary(file, warning);
   if (!HasFailure()) fs::remove_all(dir);
 }
 
