@@ -11,6 +11,7 @@ set(PERENNIAL_IDL_FILES
   ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/chunk.idl
   ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/sensors.idl
   ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/rig.idl
+  ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/vehicle.idl
   ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/features.idl
   ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/map.idl
   ${CMAKE_CURRENT_SOURCE_DIR}/perennial/msg/sim.idl

@@ -23,6 +23,11 @@ void LandmarkSelectorService::OnConfigure(YamlFields& f) {
   if (max_landmarks > 0) o.ranker.selection.max_landmarks = max_landmarks;
   f.GetNumber("candidate_radius_m", 0.1, 10000.0, &o.candidate_radius_m);
   f.GetNumber("relocalization_radius_m", 0.1, 10000.0, &o.relocalization_radius_m);
+  f.GetNumber("downlink_budget", 0.0, 1e12, &o.downlink.budget_bytes_per_s);
+  f.GetNumber("downlink_burst_s", 1e-3, 3600.0, &o.downlink.burst_s);
+  uint64_t capacity = o.downlink.cache_capacity;
+  f.GetUint64("cache_capacity", 1, uint64_t{1} << 32, &capacity);
+  o.downlink.cache_capacity = capacity;
   if (const YAML::Node* p = f.Find("partitions")) {
     if (!p->IsSequence() || p->size() == 0) f.Fail("partitions", "must be a non-empty list of partition names");
     partitions_.clear();
@@ -54,6 +59,10 @@ std::string LandmarkSelectorService::EffectiveOptions() const {
     << "\n"
     << "candidate_radius_m: " << options_.candidate_radius_m << "\n"
     << "relocalization_radius_m: " << options_.relocalization_radius_m << "\n"
+    << "downlink_budget: " << options_.downlink.budget_bytes_per_s
+    << (options_.downlink.budget_bytes_per_s > 0 ? "" : "  # none but what each vehicle asks for") << "\n"
+    << "downlink_burst_s: " << options_.downlink.burst_s << "\n"
+    << "cache_capacity: " << options_.downlink.cache_capacity << "\n"
     << "partitions: [";
   for (size_t i = 0; i < partitions_.size(); ++i) s << (i ? ", " : "") << '"' << partitions_[i] << '"';
   s << "]";
@@ -71,6 +80,13 @@ nlohmann::json LandmarkSelectorService::Detail() const {
         v["feedback_applied"] = stats->feedback_applied;
         v["feedback_dropped"] = stats->feedback_dropped;
         v["landmarks_sent"] = stats->landmarks_sent;
+        v["downlink_records"] = stats->downlink.records;
+        v["downlink_deferred"] = stats->downlink.deferred;
+        v["downlink_filled"] = stats->downlink.filled;
+        v["downlink_bytes"] = stats->downlink.bytes;
+        v["downlink_evicted"] = stats->downlink.evicted;
+        v["downlink_resets"] = stats->downlink.resets;
+        v["downlink_over_budget"] = stats->downlink.over_budget;
       }
     }
     vehicles[vehicle] = v;

@@ -11,6 +11,7 @@
 #include "perennial/features/sortie_features.h"
 #include "perennial/io/recording.h"
 #include "perennial/io/sortie.h"
+#include "perennial/localization/messages.h"
 #include "perennial/localization/sortie_localizer.h"
 #include "perennial/map/map_store.h"
 
@@ -30,6 +31,7 @@ struct LocalizeArgs {
   std::string trajectory;
   std::string initial = "ground-truth";
   int keypoints = features::ExtractorOptions{}.max_keypoints;
+  uint32_t downlink_budget = 0;
   bool quiet = false;
 };
 
@@ -49,12 +51,31 @@ void Run(const LocalizeArgs& args) {
   if (args.max_landmarks > 0) options.selector.ranker.selection.max_landmarks = args.max_landmarks;
   options.tracker.compute_reference = args.reference;
   options.initial = localization::ParseInitialPose(args.initial);
+  options.downlink_budget = args.downlink_budget;
+  // What the downlink carried: the cache updates as the selector sent them.
+  uint64_t downlink_bytes = 0, records = 0, deferred = 0;
+  options.on_selection = [&](const localization::SelectionRequest&, const localization::Selection& selection) {
+    downlink_bytes += msg::Encode(localization::ToMessage(selection, "vehicle", 0)).size();
+    records += selection.update.records.size();
+    deferred += selection.update.deferred;
+  };
   ProgressPrinter progress(!args.quiet);
   options.progress = progress.Callback();
   const localization::SortieLocalization run = localization::LocalizeSortie(map, sortie, options);
   progress.Finish();
 
-  const nlohmann::json result = LocalizationJson(run);
+  nlohmann::json result = LocalizationJson(run);
+  // The sortie's duration at its frame rate: n frames span n periods.
+  const size_t n = sortie.frames.size();
+  const double seconds =
+      n > 1 ? 1e-9 * static_cast<double>(sortie.frames.back().stamp_ns - sortie.frames.front().stamp_ns) *
+                  static_cast<double>(n) / static_cast<double>(n - 1)
+            : 0.0;
+  result["downlink"] = {{"budget_bytes_per_s", args.downlink_budget},
+                        {"payload_bytes", downlink_bytes},
+                        {"bytes_per_s", seconds > 0 ? static_cast<double>(downlink_bytes) / seconds : 0.0},
+                        {"records", records},
+                        {"deferred", deferred}};
   if (!args.trajectory.empty()) eval::WriteTumTrajectory(std::filesystem::path(args.trajectory), run.estimate);
   if (!args.out.empty()) {
     nlohmann::json doc = result;
@@ -114,6 +135,9 @@ void RegisterLocalizeCommands(CLI::App& app) {
   cmd->add_option("--ranking", args->ranking, "f0, frand, forig or frank")->capture_default_str();
   cmd->add_option("--sr", args->sr, "Selection ratio of Omega(f, sr, m)")->capture_default_str();
   cmd->add_option("--max-landmarks", args->max_landmarks, "m of Omega(f, sr, m) (0: no cap)")->capture_default_str();
+  cmd->add_option("--downlink-budget", args->downlink_budget,
+                  "The vehicle's downlink budget for the selector's answers, bytes/s (0: none)")
+      ->capture_default_str();
   cmd->add_option("--radius", args->radius, "Candidate radius around the prior (m)")->capture_default_str();
   cmd->add_option("--frames", args->frames, "START:END[:STEP] slice of the frame indices (Python's meaning)")
       ->capture_default_str();

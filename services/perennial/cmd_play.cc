@@ -34,6 +34,7 @@ struct PlayArgs {
   MeshArgs mesh;
   double wait_s = 60.0;
   double timeout_s = 30.0;
+  int64_t downlink_budget = -1;  // not announced
   std::string out;
   std::string trajectory;
   bool quiet = false;
@@ -54,11 +55,13 @@ class Player {
         wheel_topic_(dds::Topic<msg::WheelOdometry>(p, dds::topics::kWheelOdometry)),
         features_topic_(p, dds::topics::kFeatures),
         image_topic_(p, dds::topics::kImages),
+        vehicle_link_topic_(p, dds::topics::kVehicleLink),
         rig_(p, rig_topic_, partition_),
         fix_(p, fix_topic_, partition_),
         wheel_(p, wheel_topic_, partition_),
         features_(p, features_topic_, partition_),
         images_(p, image_topic_, partition_),
+        vehicle_link_(p, vehicle_link_topic_, partition_),
         link_(p, LinkOptions(args)) {}
 
   // Waits until a pose solver listens and a landmark selector holds the newest map version.
@@ -71,6 +74,15 @@ class Player {
   }
 
   void Play(const io::Sortie& sortie) {
+    if (args_.downlink_budget >= 0) {
+      // The vehicle's link first, so the first request already carries the budget.
+      msg::VehicleLink announced;
+      announced.header.stamp_ns = sortie.frames.front().stamp_ns;
+      announced.vehicle_id = args_.vehicle;
+      announced.downlink_budget = static_cast<uint32_t>(args_.downlink_budget);
+      vehicle_link_.Write(announced);
+      link_.WaitForBudget(announced.downlink_budget);
+    }
     msg::RigDescription rig = sortie.rig_message;
     rig.vehicle_id = args_.vehicle;
     rig_.Write(rig);
@@ -142,6 +154,7 @@ class Player {
     doc["iterations"] = sortie.frames.size();  // a frame without an estimate is an iteration lost
     doc["estimates"] = run_.iterations.size();
     doc["downlink_selections"] = selections;
+    if (args_.downlink_budget >= 0) doc["downlink_budget"] = args_.downlink_budget;
     doc["downlink_bytes"] = bytes;
     doc["downlink_wire_bytes"] = link_.downlink_wire_bytes();
     doc["downlink_bytes_per_s"] = static_cast<double>(bytes) / duration_s_;
@@ -164,11 +177,13 @@ class Player {
   dds::Topic<msg::WheelOdometry> wheel_topic_;
   dds::Topic<msg::FeatureFrame> features_topic_;
   dds::Topic<msg::Image> image_topic_;
+  dds::Topic<msg::VehicleLink> vehicle_link_topic_;
   dds::Writer<msg::RigDescription> rig_;
   dds::Writer<msg::PoseStamped> fix_;
   dds::Writer<msg::WheelOdometry> wheel_;
   dds::Writer<msg::FeatureFrame> features_;
   dds::Writer<msg::Image> images_;
+  dds::Writer<msg::VehicleLink> vehicle_link_;
   VehicleLink link_;
   double duration_s_ = 1.0;
   localization::SortieLocalization run_;
@@ -178,6 +193,7 @@ class Player {
 void Run(const PlayArgs& args) {
   if (args.vehicle.empty()) throw InputError("--vehicle must name the vehicle");
   if (!(args.rate > 0.0)) throw InputError("--rate must be > 0");
+  if (args.downlink_budget > int64_t{UINT32_MAX}) throw InputError("--downlink-budget must fit 32 bits");
   if (args.initial != "ground-truth" && args.initial != "relocalize") {
     throw InputError("--initial-pose must be ground-truth or relocalize");
   }
@@ -218,6 +234,10 @@ void RegisterPlayCommands(CLI::App& app) {
   AddMeshOptions(cmd, &args->mesh);
   cmd->add_option("--wait", args->wait_s, "Seconds to wait for the mesh to be ready")->capture_default_str();
   cmd->add_option("--timeout", args->timeout_s, "Seconds to wait for one pose in --step")->capture_default_str();
+  cmd->add_option("--downlink-budget", args->downlink_budget,
+                  "Announce the vehicle's downlink budget for the selector's answers, bytes/s (0: none); the "
+                  "pose solver keeps it until announced again")
+      ->check(CLI::Range(int64_t{0}, int64_t{UINT32_MAX}));
   cmd->add_option("--out", args->out, "Write the result with per-iteration records to this JSON file");
   cmd->add_option("--trajectory", args->trajectory, "Write the estimated trajectory (TUM) to this file");
   cmd->add_flag("--quiet", args->quiet, "No progress on stderr");

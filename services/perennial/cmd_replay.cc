@@ -40,12 +40,14 @@ struct ReplayArgs {
   MeshArgs mesh;
 };
 
-// Without --topic: the vehicle's sensors, what `perennial play` publishes. The rest of a
-// recording (estimates, selections, statuses, the map) is what a running mesh produces itself.
+// Without --topic: the vehicle's sensors, what `perennial play` publishes, and the vehicle's link
+// (its downlink budget, which the vehicle announces and no service of the mesh produces). The rest
+// of a recording (estimates, selections, statuses, the map) is what a running mesh produces itself.
 const std::set<std::string_view>& SensorTopics() {
   static const std::set<std::string_view> topics = {dds::topics::kRig.name,           dds::topics::kFix.name,
-                                                    dds::topics::kWheelOdometry.name, dds::topics::kImu.name,
-                                                    dds::topics::kImages.name,        dds::topics::kFeatures.name};
+                                                    dds::topics::kVehicleLink.name,   dds::topics::kWheelOdometry.name,
+                                                    dds::topics::kImu.name,           dds::topics::kImages.name,
+                                                    dds::topics::kFeatures.name};
   return topics;
 }
 
@@ -306,8 +308,8 @@ void RegisterReplayCommands(CLI::App& app) {
                 "published (and with --step the vehicle's estimates) as JSON");
   cmd->add_option("file", args->file, "The recording (MCAP, from perennial record)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--topic", args->topics,
-                  "A DDS topic to replay (repeatable; default: the vehicle's sensors: rig, fix, wheel odometry, imu, "
-                  "images, features)");
+                  "A DDS topic to replay (repeatable; default: the vehicle's sensors and link: rig, fix, link, wheel "
+                  "odometry, imu, images, features)");
   cmd->add_option("--vehicle", args->vehicle, "Replay only this vehicle's per-vehicle channels");
   cmd->add_option("--rate", args->rate, "Real-time factor of the recording's clock")->capture_default_str();
   cmd->add_flag("--step", args->step,

@@ -93,6 +93,21 @@ void VehicleLink::WaitForFix(int64_t stamp_ns) {
   }
 }
 
+void VehicleLink::WaitForBudget(std::uint32_t budget) {
+  const auto deadline = Clock::now() + Seconds(options_.wait_s);
+  for (;;) {
+    const nlohmann::json detail = PoseSolverDetail();
+    if (detail.value("downlink_budget_announced", false) && detail.value("downlink_budget", int64_t{-1}) == budget) {
+      return;
+    }
+    if (Clock::now() >= deadline) {
+      throw InputError("the pose solver of " + options_.vehicle + " did not take the downlink budget " +
+                       std::to_string(budget));
+    }
+    status_.WaitForData(std::chrono::milliseconds(100));
+  }
+}
+
 void VehicleLink::FramePublished(int64_t stamp_ns) { published_[stamp_ns] = Clock::now(); }
 
 void VehicleLink::WaitForEstimate(int64_t stamp_ns, std::string_view frame) {

@@ -42,6 +42,8 @@ class VehicleLink {
   // The fix starts (or restarts) the vehicle's tracker and travels on another topic than the
   // frames: the first frame goes out once the pose solver has it. Throws after wait_s.
   void WaitForFix(std::int64_t stamp_ns);
+  // Waits until the pose solver reports this downlink budget (the vehicle link it announced).
+  void WaitForBudget(std::uint32_t budget);
   // The frame of `stamp_ns` went out now (its latency counts from here).
   void FramePublished(std::int64_t stamp_ns);
   // Collects until the estimate of `stamp_ns` came; throws InputError naming `frame` after

@@ -39,13 +39,15 @@ struct PoseSolverService::Io {
         selection_topic(p, dds::topics::kLandmarkSelection),
         request_topic(p, dds::topics::kLocalizationRequest),
         pose_topic(p, dds::topics::kPoseEstimate),
+        link_topic(p, dds::topics::kVehicleLink),
         rig(p, rig_topic, partition),
         fix(p, fix_topic, partition),
         odometry(p, odometry_topic, partition),
         features(p, features_topic, partition),
         selection(p, selection_topic, partition),
         request(p, request_topic, partition),
-        pose(p, pose_topic, partition) {}
+        pose(p, pose_topic, partition),
+        link(p, link_topic, partition) {}
   dds::Partitions partition;
   dds::Topic<msg::RigDescription> rig_topic;
   dds::Topic<msg::PoseStamped> fix_topic;
@@ -54,6 +56,7 @@ struct PoseSolverService::Io {
   dds::Topic<msg::LandmarkSelection> selection_topic;
   dds::Topic<msg::LocalizationRequest> request_topic;
   dds::Topic<msg::PoseEstimate> pose_topic;
+  dds::Topic<msg::VehicleLink> link_topic;
   dds::Reader<msg::RigDescription> rig;
   dds::Reader<msg::PoseStamped> fix;
   dds::Reader<msg::WheelOdometry> odometry;
@@ -61,6 +64,7 @@ struct PoseSolverService::Io {
   dds::Reader<msg::LandmarkSelection> selection;
   dds::Writer<msg::LocalizationRequest> request;
   dds::Writer<msg::PoseEstimate> pose;
+  dds::Reader<msg::VehicleLink> link;
 };
 
 PoseSolverService::PoseSolverService(const dds::Participant& participant, const std::string& name)
@@ -74,6 +78,9 @@ void PoseSolverService::OnConfigure(YamlFields& f) {
   f.GetNumber("selection_timeout_ms", 1.0, 600000.0, &o.selection_timeout_ms);
   f.GetNumber("input_wait_ms", 0.0, 60000.0, &o.input_wait_ms);
   f.GetInt("max_queued_frames", 1, 1000, &o.max_queued_frames);
+  uint64_t budget = o.downlink_budget;
+  f.GetUint64("downlink_budget", 0, UINT32_MAX, &budget);
+  o.downlink_budget = static_cast<uint32_t>(budget);
   int after_lost = static_cast<int>(o.tracker.relocalize_after_lost);
   f.GetInt("relocalize_after_lost", 1, 1000000, &after_lost);
   o.tracker.relocalize_after_lost = static_cast<uint32_t>(after_lost);
@@ -82,12 +89,14 @@ void PoseSolverService::OnConfigure(YamlFields& f) {
   std::string why;
   if (!o.Check(&why)) f.Fail("options", why);
   options_ = o;
+  downlink_.set_budget_bytes_per_s(options_.downlink_budget);
   io_ = std::make_unique<Io>(participant(), options_.vehicle);
   Watch(io_->rig);
   Watch(io_->fix);
   Watch(io_->odometry);
   Watch(io_->features);
   Watch(io_->selection);
+  Watch(io_->link);
 }
 
 std::string PoseSolverService::EffectiveOptions() const {
@@ -96,6 +105,7 @@ std::string PoseSolverService::EffectiveOptions() const {
     << "selection_timeout_ms: " << options_.selection_timeout_ms << "\n"
     << "input_wait_ms: " << options_.input_wait_ms << "\n"
     << "max_queued_frames: " << options_.max_queued_frames << "\n"
+    << "downlink_budget: " << options_.downlink_budget << (options_.downlink_budget ? "" : "  # none") << "\n"
     << "relocalize_after_lost: " << options_.tracker.relocalize_after_lost << "\n"
     << "relocalize_on_failure: " << (options_.tracker.relocalize_on_failure ? "true" : "false") << "\n"
     << "compute_reference: " << (options_.tracker.compute_reference ? "true" : "false");
@@ -112,6 +122,11 @@ nlohmann::json PoseSolverService::Detail() const {
           {"downlink_payload_bytes", downlink_payload_bytes_},
           {"downlink_wire_bytes", downlink_wire_bytes_},
           {"uplink_payload_bytes", uplink_payload_bytes_},
+          {"downlink_budget", downlink_.budget_bytes_per_s()},
+          {"downlink_budget_announced", link_announced_},
+          {"cache_records", downlink_.cache().size()},
+          {"cache_updates_applied", downlink_.updates_applied()},
+          {"cache_updates_rejected", downlink_.updates_rejected()},
           {"map_version", last_map_version_},
           {"sorties", sorties_},
           {"fix_stamp_ns", fix_stamp_ns_.value_or(0)},
@@ -132,7 +147,8 @@ void PoseSolverService::OnRig(const msg::RigDescription& rig) {
   pending_odometry_.clear();
 }
 
-void PoseSolverService::Send(const localization::SelectionRequest& request) {
+void PoseSolverService::Send(localization::SelectionRequest request) {
+  downlink_.Prepare(&request);
   const msg::LocalizationRequest m = localization::ToMessage(request, options_.vehicle);
   io_->request.Write(m);
   uplink_payload_bytes_ += msg::Encode(m).size();
@@ -161,8 +177,13 @@ void PoseSolverService::OnSelection(const msg::LandmarkSelection& m) {
     throw InputError("selection for map version " + std::to_string(m.map_version) + ", older than version " +
                      std::to_string(last_map_version_) + " already used");
   }
-  const localization::Selection selection = localization::FromMessage(m);
-  const localization::TrackerStep step = tracker_->Continue(selection);  // throws for another request
+  if (m.request_id != tracker_->open_request_id()) {
+    throw InputError("selection for request " + std::to_string(m.request_id) + ", the open one is " +
+                     std::to_string(tracker_->open_request_id()));
+  }
+  // Only the answer to the open request is applied to the cache (a late one never is).
+  const localization::Selection selection = downlink_.Receive(localization::FromMessage(m));
+  const localization::TrackerStep step = tracker_->Continue(selection);
   last_map_version_ = m.map_version;
   if (step.request) {
     Send(*step.request);
@@ -230,7 +251,12 @@ void PoseSolverService::TryBegin() {
 }
 
 size_t PoseSolverService::OnSpin() {
-  size_t n = TakeEach(io_->rig, "rig", [&](const msg::RigDescription& rig) { OnRig(rig); });
+  size_t n = TakeEach(io_->link, "vehicle link", [&](const msg::VehicleLink& link) {
+    if (link.vehicle_id != options_.vehicle) throw InputError("a link of vehicle '" + link.vehicle_id + "'");
+    downlink_.set_budget_bytes_per_s(link.downlink_budget);  // the vehicle's word over the option
+    link_announced_ = true;
+  });
+  n += TakeEach(io_->rig, "rig", [&](const msg::RigDescription& rig) { OnRig(rig); });
   n += TakeEach(io_->fix, "fix", [&](const msg::PoseStamped& fix) {
     msg::Validate(fix);
     Restart();  // a fix starts the vehicle, again if it was running

@@ -2,8 +2,9 @@
 // The pose solver of one vehicle (vehicle side): localization::PoseTracker bound to the vehicle's
 // topics, all in its partition vehicle/<id>.
 //
-//   in   rig (latched), fix (the GNSS fix before the first frame), odometry increments, feature
-//        frames, landmark selections (the downlink)
+//   in   rig (latched), the vehicle's link (latched: its downlink budget, which overrides the
+//        downlink_budget option), fix (the GNSS fix before the first frame), odometry increments,
+//        feature frames, landmark selections (the downlink)
 //   out  localization requests (the uplink, with the feedback O_{k-1}), pose estimates
 //
 // A frame is begun once the odometry covers its stamp (the prior needs the motion up to it), or
@@ -13,13 +14,16 @@
 // a current one. An open request that got no selection within selection_timeout_ms (Tick) is
 // abandoned: the iteration counts as lost and the vehicle dead-reckons.
 //
-// Downlink accounting: every selection received is counted in payload bytes (its CDR encoding)
-// and in estimated bytes on the wire (dds::WireBytesEstimate).
+// The downlink: selections arrive as updates of the vehicle's landmark cache
+// (localization/downlink.h); each request names the update the cache applied last and the
+// vehicle's downlink budget. Every selection received is counted in payload bytes (its CDR
+// encoding) and in estimated bytes on the wire (dds::WireBytesEstimate).
 #include <deque>
 #include <optional>
 #include <string>
 
 #include "perennial/dds/topics.h"
+#include "perennial/localization/downlink.h"
 #include "perennial/localization/pose_tracker.h"
 #include "perennial/service/node.h"
 
@@ -30,6 +34,8 @@ struct PoseSolverOptions {
   double selection_timeout_ms = 1000.0;
   double input_wait_ms = 1000.0;
   int max_queued_frames = 8;
+  // The vehicle's downlink budget in bytes per second, sent with every request (0: none).
+  uint32_t downlink_budget = 0;
   localization::PoseTrackerOptions tracker;
 
   bool Check(std::string* why) const;
@@ -56,12 +62,14 @@ class PoseSolverService : public service::Node {
   // A new sortie when `stamp_ns` is not after the last frame begun.
   void RestartIfEarlier(int64_t stamp_ns);
   void Restart();
-  void Send(const localization::SelectionRequest& request);
+  void Send(localization::SelectionRequest request);
   void Publish(const localization::IterationResult& result);
 
   PoseSolverOptions options_;
   std::unique_ptr<Io> io_;
   std::optional<localization::PoseTracker> tracker_;
+  localization::DownlinkReceiver downlink_;
+  bool link_announced_ = false;  // the budget came from the vehicle's link announcement
   std::optional<msg::RigDescription> rig_;
   std::optional<geometry::Rigid3d> fix_;
   std::deque<msg::WheelOdometry> pending_odometry_;  // before the rig came

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 #include <string>
@@ -46,7 +47,7 @@ TEST(TopicTable, NamesAreUniqueAndEveryClassIsAProfile) {
                               topic.name.starts_with("perennial/upload/");
     EXPECT_EQ(topic.per_vehicle, vehicle_side) << topic.name;
   }
-  EXPECT_EQ(names.size(), 20u);
+  EXPECT_EQ(names.size(), 21u);
 }
 
 TEST(TopicTable, EverySpecOfTheHeaderIsInTheTable) {
@@ -181,11 +182,39 @@ TEST_F(TwoDomains, AChunkedSortieOf200kBSamplesCrossesAReliableQueue) {
   EXPECT_EQ(assembler.Take(), sortie);
 }
 
+TEST_F(TwoDomains, AVehicleLinkIsLatchedPerVehicleForALatePoseSolver) {
+  Topic vehicles(a_, topics::kVehicleLink, testing::PatientQos());
+  Writer<msg::VehicleLink> car_1(a_, vehicles, VehiclePartition("car-1"));
+  Writer<msg::VehicleLink> car_2(a_, vehicles, VehiclePartition("car-2"));
+  car_1.Write(ex::ExampleVehicleLink("car-1", 10'000));
+  car_1.Write(ex::ExampleVehicleLink("car-1", 25'000));
+  car_2.Write(ex::ExampleVehicleLink("car-2", 0));
+
+  // A pose solver of car-1 that starts after the announcements gets the newest one of its own
+  // vehicle only; a reader of every vehicle gets each vehicle's newest.
+  Topic solver(b_, topics::kVehicleLink, testing::PatientQos());
+  Reader<msg::VehicleLink> own(b_, solver, VehiclePartition("car-1"));
+  Reader<msg::VehicleLink> every(b_, solver, AllVehiclesPartition());
+  const std::vector<msg::VehicleLink> got = TakeAtLeast(own, 1);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_TRUE(got[0] == ex::ExampleVehicleLink("car-1", 25'000));
+  std::map<std::string, std::uint32_t> budgets;
+  for (const msg::VehicleLink& m : TakeAtLeast(every, 2)) {
+    budgets[m.vehicle_id] = m.downlink_budget;
+  }
+  EXPECT_EQ(budgets, (std::map<std::string, std::uint32_t>{{"car-1", 25'000}, {"car-2", 0}}));
+  EXPECT_FALSE(own.WaitForData(200ms));
+}
+
 TEST_F(TwoDomains, AnInvalidMeshSampleIsCountedAndSkipped) {
   msg::LandmarkSelection bad = ex::ExampleLandmarkSelection(4, 10);
-  bad.landmarks.positions.pop_back();
+  bad.records.positions.pop_back();
   ExpectRejectedAndSkipped(bad, ex::ExampleLandmarkSelection(4, 10),
-                           "LandmarkSelection.landmarks: positions has 11");
+                           "LandmarkSelection.records: positions has 11");
+  msg::LandmarkSelection shared = ex::ExampleLandmarkSelection(4, 10);
+  shared.evicted = shared.added;
+  ExpectRejectedAndSkipped(shared, ex::ExampleLandmarkSelection(4, 10),
+                           "LandmarkSelection: landmark 1000 is both evicted and added");
   msg::PoseEstimate lost = ex::ExamplePoseEstimate();
   lost.solve_seconds = -1.0;
   ExpectRejectedAndSkipped(lost, ex::ExamplePoseEstimate(), "PoseEstimate: solve_seconds");

@@ -70,6 +70,12 @@ TEST_F(WireBytes, RigDescriptionIsEncodeOutput) {
   ExpectWireEqualsEncode(std::vector<msg::RigDescription>{ex::ExampleRig("vehicle-1"), one_camera});
 }
 
+TEST_F(WireBytes, VehicleLinkIsEncodeOutput) {
+  ExpectWireEqualsEncode(std::vector<msg::VehicleLink>{
+      ex::ExampleVehicleLink(), ex::ExampleVehicleLink("car-1", 0),
+      ex::ExampleVehicleLink("v", 0xFFFF'FFFFu)});
+}
+
 TEST_F(WireBytes, FeatureFrameIsEncodeOutput) {
   msg::FeatureFrame no_cameras = ex::ExampleFeatureFrame(0);
   no_cameras.cameras.clear();
@@ -93,15 +99,20 @@ TEST_F(WireBytes, LocalizationTypesAreEncodeOutput) {
   relocalize.feedback_request_id = 0;
   relocalize.feedback_map_version = 0;
   relocalize.observed_landmarks.clear();
+  relocalize.downlink_budget = 0;
   ExpectWireEqualsEncode(
       std::vector<msg::LocalizationRequest>{ex::ExampleLocalizationRequest(), relocalize});
 
-  // 2000 landmarks of 64-byte descriptors: ~192 kB, the size of a selection S_k; fragmented.
+  // 2000 records of 64-byte descriptors and float positions: ~154 kB, the size of a selection
+  // S_k sent whole; fragmented.
   msg::LandmarkSelection failed = ex::ExampleLandmarkSelection(0, 0);
   failed.status = "no map yet";
-  ExpectWireEqualsEncode(
-      std::vector<msg::LandmarkSelection>{ex::ExampleLandmarkSelection(2000, 20'000),
-                                          ex::ExampleLandmarkSelection(5, 9, true), failed});
+  msg::LandmarkSelection unchanged = ex::ExampleLandmarkSelection(4, 10);
+  unchanged.records = msg::LandmarkRecords();
+  unchanged.added.clear();
+  ExpectWireEqualsEncode(std::vector<msg::LandmarkSelection>{
+      ex::ExampleLandmarkSelection(2000, 20'000), ex::ExampleLandmarkSelection(5, 9, true), failed,
+      unchanged});
 
   msg::PoseEstimate lost = ex::ExamplePoseEstimate();
   lost.localized = false;

@@ -194,7 +194,9 @@ TEST_F(KittiCamera, ImagesThroughTheCameraFrontEndLocalizeAsPerennialLocalize) {
   EXPECT_LE(online["downlink_selections"].get<int>(), requests);
   EXPECT_GT(online["downlink_selections"].get<int>(), 0);
   const double downlink_bytes = solver_status["detail"]["downlink_payload_bytes"].get<double>();
-  EXPECT_GT(downlink_bytes / requests, 10000.0);  // ~1,000-2,000 landmarks of ~100 bytes each
+  // Cache updates: each carries at least its header (> 100 bytes), and the records together at
+  // least the 76 bytes (3 float32, a 64-byte descriptor) of each record the cache got.
+  EXPECT_GT(downlink_bytes, 100.0 * requests + 76.0 * solver_status["detail"]["cache_records"].get<double>());
   EXPECT_LE(online["downlink_bytes"].get<double>(), downlink_bytes);
   EXPECT_GT(online["latency_ms"]["p50"].get<double>(), 0.0);
   std::printf("offline: %d/%d localized, rms_gt_m %.6f, %.2f ms per iteration\n"

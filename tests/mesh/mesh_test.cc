@@ -26,10 +26,7 @@ using testing::ShellQuote;
 
 std::string Bin() { return ShellQuote(testing::PerennialBin().string()); }
 
-nlohmann::json Json(const testing::CommandResult& r, const std::string& what) {
-  if (r.exit_code != 0) throw std::runtime_error(what + " failed (" + std::to_string(r.exit_code) + "): " + r.err);
-  return nlohmann::json::parse(r.out);
-}
+nlohmann::json Json(const testing::CommandResult& r, const std::string& what) { return testing::CommandJson(r, what); }
 
 // The quick scenario and a midday map, made once for the suite.
 class Mesh : public ::testing::Test {
@@ -128,8 +125,9 @@ TEST_F(Mesh, OnlineStepEqualsOffline) {
   EXPECT_EQ(online["rms_gt_m"].get<double>(), offline["rms_gt_m"].get<double>());
   EXPECT_EQ(online["r_sel"].get<double>(), offline["r_sel"].get<double>());
   // Downlink accounting, at both ends of the link: the selector sent one selection per iteration
-  // and the pose solver received each (it needs one to solve), tens of kilobytes each, the same
-  // bytes at both ends. Statuses are published every 0.2 s: the newest may predate the last frame.
+  // and the pose solver received each (it needs one to solve), the same bytes at both ends, each
+  // a cache update: its header (> 100 bytes) and every record once (76 bytes and more), within
+  // the bound the selector's budget charges (downlink_bytes). Statuses are published every 0.2 s: the newest may predate the last frame.
   nlohmann::json details;
   for (int attempt = 0; attempt < 10; ++attempt) {
     details = Details();
@@ -141,7 +139,10 @@ TEST_F(Mesh, OnlineStepEqualsOffline) {
   EXPECT_EQ(solver.at("selections"), offline["iterations"]);
   EXPECT_EQ(sent.at("selections"), offline["iterations"]);
   EXPECT_EQ(sent.at("downlink_payload_bytes"), solver.at("downlink_payload_bytes"));
-  EXPECT_GT(solver.at("downlink_payload_bytes").get<double>(), 1000.0 * offline["iterations"].get<double>());
+  EXPECT_GT(solver.at("downlink_payload_bytes").get<double>(),
+            100.0 * offline["iterations"].get<double>() + 76.0 * sent.at("downlink_records").get<double>());
+  EXPECT_LE(sent.at("downlink_payload_bytes").get<double>(), sent.at("downlink_bytes").get<double>());
+  EXPECT_EQ(solver.at("cache_updates_rejected"), 0);
   EXPECT_GT(sent.at("downlink_wire_bytes").get<double>(), sent.at("downlink_payload_bytes").get<double>());
   // play listens to the downlink as an observer: the selector's writer keeps only its newest
   // selection per vehicle, so one that play had not acknowledged before the next replaced it

@@ -36,10 +36,7 @@ using testing::ShellQuote;
 
 constexpr std::string_view kPoseChannel = "vehicle/car-1/perennial/localization/pose";
 
-nlohmann::json Json(const testing::CommandResult& r, const std::string& what) {
-  if (r.exit_code != 0) throw std::runtime_error(what + " failed (" + std::to_string(r.exit_code) + "): " + r.err);
-  return nlohmann::json::parse(r.out);
-}
+nlohmann::json Json(const testing::CommandResult& r, const std::string& what) { return testing::CommandJson(r, what); }
 
 // `perennial record` in the background, stopped by a signal as a user stops it.
 class Recorder {

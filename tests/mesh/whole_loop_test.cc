@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "perennial/testing/child_process.h"
+#include "launched_mesh.h"
 #include "perennial/testing/command.h"
 #include "perennial/testing/data.h"
 
@@ -22,48 +22,25 @@ namespace perennial {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::ChildProcess;
 using testing::RunCommand;
 using testing::ShellQuote;
 
-nlohmann::json Json(const testing::CommandResult& r, const std::string& what) {
-  if (r.exit_code != 0) throw std::runtime_error(what + " failed (" + std::to_string(r.exit_code) + "): " + r.err);
-  return nlohmann::json::parse(r.out);
-}
+nlohmann::json Json(const testing::CommandResult& r, const std::string& what) { return testing::CommandJson(r, what); }
 
 TEST(WholeLoop, UploadsGrowTheMapTheSelectorPicksUpAndTheNextSortieLocalizesAgainstIt) {
   const std::string tag = "loop-" + std::to_string(::getpid());
   const fs::path dir = testing::TempDir("mesh_whole_loop");
   const std::string bin = testing::PerennialBin().string();
   const std::string sh = ShellQuote(bin);
-  Json(RunCommand(sh + " simulate --scenario quick --seed 1 --quiet --out " + ShellQuote((dir / "sim").string())),
-       "simulate");
-  std::vector<fs::path> sorties;
-  for (const auto& e : fs::directory_iterator(dir / "sim")) {
-    if (e.path().extension() == ".mcap") sorties.push_back(e.path());
-  }
-  std::sort(sorties.begin(), sorties.end());
+  const std::vector<fs::path> sorties = testing::SimulateQuick(dir / "sim");
   ASSERT_EQ(sorties.size(), 6u);
 
   // The repository's loopback mesh, on an empty map, with the quick scenario's budget.
   const fs::path launch_file = testing::SourceDir() / "deploy" / "mesh" / "loopback.yaml";
   const fs::path map = dir / "map.db";
-  ChildProcess launch({bin, "launch", launch_file.string(), "--map", map.string(), "--tag", tag, "--set",
-                       "ingest.budget=9000", "--set", "ingest.spool=" + (dir / "spool").string(), "--run-dir",
-                       (dir / "run").string()});
-  struct StopLaunch {
-    ChildProcess& launch;
-    ~StopLaunch() {
-      launch.Signal(SIGINT);
-      const auto code = launch.WaitExit(std::chrono::seconds(30));
-      if (::testing::Test::HasFailure()) std::fprintf(stderr, "---- launch\n%s\n", launch.err().c_str());
-      EXPECT_EQ(code, 0) << "launch did not stop cleanly";
-    }
-  } stop{launch};
-  // launch's output is collected only while the test waits on it; every command below is bounded
-  // by its own --wait/--timeout, and the services log a few lines per sortie (well under a pipe).
-  const auto status = RunCommand(sh + " status --wait 60 --launch " + ShellQuote(launch_file.string()) + " --tag " + tag);
-  ASSERT_EQ(status.exit_code, 0) << status.err;
+  const testing::LaunchedMesh mesh_up(launch_file, map, tag, dir,
+                                      {"ingest.budget=9000", "ingest.spool=" + (dir / "spool").string()});
+  ASSERT_EQ(mesh_up.ready().exit_code, 0) << mesh_up.ready().err;
 
   const auto upload = [&](const fs::path& sortie) {
     return Json(RunCommand(sh + " upload --quiet --sortie " + ShellQuote(sortie.string()) +

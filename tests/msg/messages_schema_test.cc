@@ -15,6 +15,7 @@
 #include "perennial/msg/messages_service.h"
 #include "perennial/msg/messages_sim.h"
 #include "perennial/msg/messages_upload.h"
+#include "perennial/msg/messages_vehicle.h"
 #include "perennial/testing/data.h"
 
 namespace perennial::msg {
@@ -79,7 +80,8 @@ TEST(MessageSchema, EverySchemaCompilesWithIdlcOnItsOwn) {
       SchemaFor<UploadStatus>(),        SchemaFor<CommitRequest>(),
       SchemaFor<CommitResult>(),        SchemaFor<MapRequest>(),
       SchemaFor<MapChunk>(),            SchemaFor<SummarizeRequest>(),
-      SchemaFor<SummarizeResult>(),     SchemaFor<ServiceStatus>()};
+      SchemaFor<SummarizeResult>(),     SchemaFor<ServiceStatus>(),
+      SchemaFor<VehicleLink>()};
   for (const MessageSchema& schema : schemas) {
     const std::string stem = schema.name.substr(schema.name.rfind(':') + 1);
     const std::filesystem::path file = dir / (stem + ".idl");

@@ -29,6 +29,22 @@ msg::LandmarkSet FromC(const perennial_msg_LandmarkSet& in) {
   return out;
 }
 
+void ToC(const msg::LandmarkRecords& in, perennial_msg_LandmarkRecords* out) {
+  out->descriptor_bytes = in.descriptor_bytes;
+  Borrow(in.ids, &out->ids);
+  Borrow(in.positions, &out->positions);
+  Borrow(in.descriptors, &out->descriptors);
+}
+
+msg::LandmarkRecords FromC(const perennial_msg_LandmarkRecords& in) {
+  msg::LandmarkRecords out;
+  out.descriptor_bytes = in.descriptor_bytes;
+  out.ids = Copy<std::uint8_t>(in.ids);
+  out.positions = Copy<float>(in.positions);
+  out.descriptors = Copy<std::uint8_t>(in.descriptors);
+  return out;
+}
+
 }  // namespace
 
 void TopicTraits<msg::LocalizationRequest>::ToC(const msg::LocalizationRequest& in, CType* out,
@@ -46,6 +62,8 @@ void TopicTraits<msg::LocalizationRequest>::ToC(const msg::LocalizationRequest& 
   out->feedback_request_id = in.feedback_request_id;
   out->feedback_map_version = in.feedback_map_version;
   Borrow(in.observed_landmarks, &out->observed_landmarks);
+  out->cache_request_id = in.cache_request_id;
+  out->downlink_budget = in.downlink_budget;
 }
 
 msg::LocalizationRequest TopicTraits<msg::LocalizationRequest>::FromC(const CType& in) {
@@ -63,6 +81,8 @@ msg::LocalizationRequest TopicTraits<msg::LocalizationRequest>::FromC(const CTyp
   out.feedback_request_id = in.feedback_request_id;
   out.feedback_map_version = in.feedback_map_version;
   out.observed_landmarks = Copy<std::int64_t>(in.observed_landmarks);
+  out.cache_request_id = in.cache_request_id;
+  out.downlink_budget = in.downlink_budget;
   msg::Validate(out);
   return out;
 }
@@ -76,7 +96,13 @@ void TopicTraits<msg::LandmarkSelection>::ToC(const msg::LandmarkSelection& in, 
   out->purpose = EnumToC<perennial_msg_RequestPurpose>(in.purpose);
   out->candidate_count = in.candidate_count;
   out->exploration_count = in.exploration_count;
-  dds::ToC(in.landmarks, &out->landmarks);
+  out->base_request_id = in.base_request_id;
+  out->selected_count = in.selected_count;
+  Borrow(in.evicted, &out->evicted);
+  dds::ToC(in.records, &out->records);
+  Borrow(in.removed, &out->removed);
+  Borrow(in.added, &out->added);
+  out->deferred_count = in.deferred_count;
   dds::ToC(in.reference, &out->reference);
   out->status = Borrow(in.status);
 }
@@ -90,7 +116,13 @@ msg::LandmarkSelection TopicTraits<msg::LandmarkSelection>::FromC(const CType& i
   out.purpose = EnumFromC<msg::RequestPurpose>(in.purpose);
   out.candidate_count = in.candidate_count;
   out.exploration_count = in.exploration_count;
-  out.landmarks = dds::FromC(in.landmarks);
+  out.base_request_id = in.base_request_id;
+  out.selected_count = in.selected_count;
+  out.evicted = Copy<std::uint8_t>(in.evicted);
+  out.records = dds::FromC(in.records);
+  out.removed = Copy<std::uint8_t>(in.removed);
+  out.added = Copy<std::uint8_t>(in.added);
+  out.deferred_count = in.deferred_count;
   out.reference = dds::FromC(in.reference);
   out.status = Copy(in.status);
   msg::Validate(out);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <unordered_map>
+#include <unordered_set>
 
 #include "perennial/common/error.h"
 #include "perennial/localization/selection.h"
@@ -11,24 +12,6 @@ namespace perennial::localization {
 
 std::string_view RequestPurposeName(RequestPurpose purpose) {
   return purpose == RequestPurpose::kTrack ? "track" : "relocalize";
-}
-
-void LandmarkSet::Check(std::string_view what) const {
-  const std::string where(what);
-  if (positions.size() != ids.size()) {
-    throw InputError(where + ": " + std::to_string(ids.size()) + " landmark ids but " +
-                     std::to_string(positions.size()) + " positions");
-  }
-  if (descriptors.size() != ids.size() * descriptor_bytes) {
-    throw InputError(where + ": " + std::to_string(descriptors.size()) + " descriptor bytes for " +
-                     std::to_string(ids.size()) + " landmarks of " + std::to_string(descriptor_bytes) + " bytes");
-  }
-  if (!ids.empty() && descriptor_bytes == 0) throw InputError(where + ": landmarks without descriptors");
-  for (size_t i = 0; i < positions.size(); ++i) {
-    if (!positions[i].allFinite()) {
-      throw InputError(where + ": landmark " + std::to_string(ids[i].value()) + " has a non-finite position");
-    }
-  }
 }
 
 bool LandmarkSelectorOptions::Check(std::string* why) const {
@@ -41,6 +24,10 @@ bool LandmarkSelectorOptions::Check(std::string* why) const {
     return false;
   }
   std::string inner;
+  if (!downlink.Check(&inner)) {
+    *why = inner;
+    return false;
+  }
   if (!ranker.Check(&inner)) {
     *why = "ranker: " + inner;
     return false;
@@ -104,7 +91,7 @@ std::vector<std::string> LandmarkSelector::Vehicles() const {
 LandmarkSelector::VehicleState& LandmarkSelector::StateOf(const std::string& vehicle) {
   auto it = vehicles_.find(vehicle);
   if (it == vehicles_.end()) {
-    it = vehicles_.emplace(vehicle, VehicleState{Ranker(classes_, options_.ranker)}).first;
+    it = vehicles_.emplace(vehicle, VehicleState(Ranker(classes_, options_.ranker), options_.downlink)).first;
   }
   return it->second;
 }
@@ -206,18 +193,40 @@ Selection LandmarkSelector::Select(const std::string& vehicle, const SelectionRe
     out.status = "no map landmark within " + std::to_string(radius) + " m of the prior";
     return out;
   }
+  const auto send = [&](const std::vector<uint32_t>& ranked, const std::vector<uint32_t>* fill) {
+    return state.downlink.Encode(*map_, request.request_id, request.cache_request_id, request.stamp_ns,
+                                 request.downlink_budget, ranked, fill, &out.update);
+  };
+  // Under a budget, nearest the prior first: the order in which it takes unranked landmarks (the
+  // relocalization set, the fillers of deferred places), the ones the cameras most likely see.
+  // (Without one the order does not matter: the vehicle holds a set.)
+  std::vector<uint32_t> nearest = candidates;
+  const bool budgeted = request.downlink_budget > 0 || options_.downlink.budget_bytes_per_s > 0.0;
+  if (budgeted && request.prior_map_from_body) {
+    const Eigen::Vector3d at = request.prior_map_from_body->translation;
+    std::vector<std::pair<double, uint32_t>> by_distance;
+    by_distance.reserve(nearest.size());
+    for (const uint32_t i : nearest) by_distance.emplace_back((map_->landmarks()[i].position_in_map - at).squaredNorm(), i);
+    std::sort(by_distance.begin(), by_distance.end());
+    for (size_t k = 0; k < nearest.size(); ++k) nearest[k] = by_distance[k].second;
+  }
   if (request.purpose == RequestPurpose::kRelocalize) {
-    out.landmarks = Gather(candidates);
+    out.landmarks = Gather(send(nearest, nullptr));
   } else {
     const RankedSelection selection = state.ranker.Select(candidates);
-    out.exploration = selection.num_exploration;
-    out.landmarks = Gather(selection.selected);
-    state.selection = selection.selected;
+    std::vector<uint32_t> sent = send(selection.selected, &nearest);
+    // The exploration picks are the last of the ranked order, which the kept ones preserve.
+    const std::unordered_set<uint32_t> exploring(selection.selected.end() - static_cast<std::ptrdiff_t>(selection.num_exploration),
+                                                 selection.selected.end());
+    out.exploration = static_cast<size_t>(std::count_if(sent.begin(), sent.end(), [&](uint32_t i) { return exploring.contains(i); }));
+    out.landmarks = Gather(sent);
+    state.selection = std::move(sent);
     state.selection_request_id = request.request_id;
     state.selection_version = map_->version();
     if (request.with_reference) out.reference = Gather(candidates);
   }
-  state.stats.landmarks_sent += out.landmarks.size() + out.reference.size();
+  state.stats.landmarks_sent += out.update.records.size() + out.reference.size();
+  state.stats.downlink = state.downlink.stats();
   return out;
 }
 

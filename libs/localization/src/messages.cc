@@ -2,6 +2,7 @@
 
 #include "perennial/common/error.h"
 #include "perennial/localization/selection.h"
+#include "perennial/msg/packed_ids.h"
 
 namespace perennial::localization {
 namespace {
@@ -35,6 +36,39 @@ std::vector<map::LandmarkId> FromIds(const std::vector<int64_t>& ids) {
   out.reserve(ids.size());
   for (const int64_t id : ids) out.emplace_back(id);
   return out;
+}
+
+std::vector<uint8_t> Pack(const std::vector<map::LandmarkId>& ids) { return msg::PackIds(ToIds(ids)); }
+
+std::vector<map::LandmarkId> Unpack(const std::vector<uint8_t>& packed, std::string_view where) {
+  return FromIds(msg::UnpackIds(packed, where));
+}
+
+msg::LandmarkRecords ToRecords(const LandmarkSet& set) {
+  msg::LandmarkRecords m;
+  m.descriptor_bytes = set.descriptor_bytes;
+  m.ids = Pack(set.ids);
+  m.positions.reserve(3 * set.size());
+  for (const Eigen::Vector3d& p : set.positions) {
+    const Eigen::Vector3f f = p.cast<float>();
+    if (f.cast<double>() != p) throw InputError("a landmark record's position is not exact in float32");
+    m.positions.insert(m.positions.end(), {f.x(), f.y(), f.z()});
+  }
+  m.descriptors = set.descriptors;
+  return m;
+}
+
+LandmarkSet FromRecords(const msg::LandmarkRecords& m) {
+  LandmarkSet set;
+  set.descriptor_bytes = m.descriptor_bytes;
+  set.ids = Unpack(m.ids, "LandmarkSelection.records.ids");
+  set.positions.reserve(set.ids.size());
+  for (size_t i = 0; i < set.ids.size(); ++i) {
+    set.positions.emplace_back(m.positions[3 * i], m.positions[3 * i + 1], m.positions[3 * i + 2]);
+  }
+  set.descriptors = m.descriptors;
+  set.Check("landmark records");
+  return set;
 }
 
 }  // namespace
@@ -76,6 +110,8 @@ msg::LocalizationRequest ToMessage(const SelectionRequest& request, const std::s
   m.feedback_request_id = request.feedback_request_id;
   m.feedback_map_version = static_cast<uint64_t>(request.feedback_map_version);
   m.observed_landmarks = ToIds(request.observed);
+  m.cache_request_id = request.cache_request_id;
+  m.downlink_budget = request.downlink_budget;
   return m;
 }
 
@@ -92,6 +128,8 @@ SelectionRequest FromMessage(const msg::LocalizationRequest& m) {
   request.feedback_request_id = m.feedback_request_id;
   request.feedback_map_version = static_cast<map::MapVersion>(m.feedback_map_version);
   request.observed = FromIds(m.observed_landmarks);
+  request.cache_request_id = m.cache_request_id;
+  request.downlink_budget = m.downlink_budget;
   return request;
 }
 
@@ -105,7 +143,14 @@ msg::LandmarkSelection ToMessage(const Selection& selection, const std::string& 
   m.purpose = ToPurpose(selection.purpose);
   m.candidate_count = static_cast<uint32_t>(selection.candidates);
   m.exploration_count = static_cast<uint32_t>(selection.exploration);
-  m.landmarks = ToMessage(selection.landmarks);
+  const CacheUpdate& u = selection.update;
+  m.base_request_id = u.base_request_id;
+  m.selected_count = static_cast<uint32_t>(u.selected);
+  m.evicted = Pack(u.evicted);
+  m.records = ToRecords(u.records);
+  m.removed = Pack(u.removed);
+  m.added = Pack(u.added);
+  m.deferred_count = static_cast<uint32_t>(u.deferred);
   m.reference = ToMessage(selection.reference);
   m.status = selection.status;
   return m;
@@ -119,7 +164,14 @@ Selection FromMessage(const msg::LandmarkSelection& m) {
   selection.purpose = FromPurpose(m.purpose);
   selection.candidates = m.candidate_count;
   selection.exploration = m.exploration_count;
-  selection.landmarks = FromMessage(m.landmarks);
+  CacheUpdate& u = selection.update;
+  u.base_request_id = m.base_request_id;
+  u.selected = m.selected_count;
+  u.evicted = Unpack(m.evicted, "LandmarkSelection.evicted");
+  u.records = FromRecords(m.records);
+  u.removed = Unpack(m.removed, "LandmarkSelection.removed");
+  u.added = Unpack(m.added, "LandmarkSelection.added");
+  u.deferred = m.deferred_count;
   selection.reference = FromMessage(m.reference);
   selection.status = m.status;
   return selection;

@@ -118,12 +118,17 @@ SortieLocalization LocalizeSortie(const map::Map& map, const io::Sortie& sortie,
   }
   const std::string vehicle = sortie.rig_message.vehicle_id.empty() ? "vehicle" : sortie.rig_message.vehicle_id;
   double selection_seconds = 0.0;
-  const auto select = [&](const SelectionRequest& request) {
+  // The vehicle's end of the downlink: the selection reaches the tracker through the landmark
+  // cache, as over the mesh.
+  DownlinkReceiver downlink(options.downlink_budget);
+  const auto select = [&](const SelectionRequest& tracker_request) {
+    SelectionRequest request = tracker_request;
+    downlink.Prepare(&request);
     const auto start = std::chrono::steady_clock::now();
     Selection selection = selector.Select(vehicle, request);
     selection_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (options.on_selection) options.on_selection(selection);
-    return selection;
+    if (options.on_selection) options.on_selection(request, selection);
+    return downlink.Receive(std::move(selection));
   };
 
   std::vector<SortieIteration> iterations;

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "codec.h"
+#include "perennial/msg/packed_ids.h"
 
 namespace perennial::msg {
 namespace {
@@ -22,6 +23,19 @@ void Get(CdrReader& r, LandmarkSet* s, const std::string& field) {
   s->descriptors = r.ReadSequence<std::uint8_t>(field + ".descriptors");
 }
 
+void Put(CdrWriter& w, const LandmarkRecords& s) {
+  w.Write<std::uint32_t>(s.descriptor_bytes);
+  w.WriteSequence(s.ids);
+  w.WriteSequence(s.positions);
+  w.WriteSequence(s.descriptors);
+}
+void Get(CdrReader& r, LandmarkRecords* s, const std::string& field) {
+  s->descriptor_bytes = r.Read<std::uint32_t>(field + ".descriptor_bytes");
+  s->ids = r.ReadSequence<std::uint8_t>(field + ".ids");
+  s->positions = r.ReadSequence<float>(field + ".positions");
+  s->descriptors = r.ReadSequence<std::uint8_t>(field + ".descriptors");
+}
+
 void Put(CdrWriter& w, const LocalizationRequest& m) {
   Put(w, m.header);
   w.WriteString(m.vehicle_id);
@@ -36,6 +50,8 @@ void Put(CdrWriter& w, const LocalizationRequest& m) {
   w.Write<std::uint64_t>(m.feedback_request_id);
   w.Write<std::uint64_t>(m.feedback_map_version);
   w.WriteSequence(m.observed_landmarks);
+  w.Write<std::uint64_t>(m.cache_request_id);
+  w.Write<std::uint32_t>(m.downlink_budget);
 }
 void Get(CdrReader& r, LocalizationRequest* m) {
   Get(r, &m->header);
@@ -51,6 +67,8 @@ void Get(CdrReader& r, LocalizationRequest* m) {
   m->feedback_request_id = r.Read<std::uint64_t>("LocalizationRequest.feedback_request_id");
   m->feedback_map_version = r.Read<std::uint64_t>("LocalizationRequest.feedback_map_version");
   m->observed_landmarks = r.ReadSequence<std::int64_t>("LocalizationRequest.observed_landmarks");
+  m->cache_request_id = r.Read<std::uint64_t>("LocalizationRequest.cache_request_id");
+  m->downlink_budget = r.Read<std::uint32_t>("LocalizationRequest.downlink_budget");
 }
 
 void Put(CdrWriter& w, const LandmarkSelection& m) {
@@ -61,7 +79,13 @@ void Put(CdrWriter& w, const LandmarkSelection& m) {
   PutEnum(w, m.purpose);
   w.Write<std::uint32_t>(m.candidate_count);
   w.Write<std::uint32_t>(m.exploration_count);
-  Put(w, m.landmarks);
+  w.Write<std::uint64_t>(m.base_request_id);
+  w.Write<std::uint32_t>(m.selected_count);
+  w.WriteSequence(m.evicted);
+  Put(w, m.records);
+  w.WriteSequence(m.removed);
+  w.WriteSequence(m.added);
+  w.Write<std::uint32_t>(m.deferred_count);
   Put(w, m.reference);
   w.WriteString(m.status);
 }
@@ -73,7 +97,13 @@ void Get(CdrReader& r, LandmarkSelection* m) {
   m->purpose = GetEnum<RequestPurpose>(r, "LandmarkSelection.purpose");
   m->candidate_count = r.Read<std::uint32_t>("LandmarkSelection.candidate_count");
   m->exploration_count = r.Read<std::uint32_t>("LandmarkSelection.exploration_count");
-  Get(r, &m->landmarks, "LandmarkSelection.landmarks");
+  m->base_request_id = r.Read<std::uint64_t>("LandmarkSelection.base_request_id");
+  m->selected_count = r.Read<std::uint32_t>("LandmarkSelection.selected_count");
+  m->evicted = r.ReadSequence<std::uint8_t>("LandmarkSelection.evicted");
+  Get(r, &m->records, "LandmarkSelection.records");
+  m->removed = r.ReadSequence<std::uint8_t>("LandmarkSelection.removed");
+  m->added = r.ReadSequence<std::uint8_t>("LandmarkSelection.added");
+  m->deferred_count = r.Read<std::uint32_t>("LandmarkSelection.deferred_count");
   Get(r, &m->reference, "LandmarkSelection.reference");
   m->status = r.ReadString("LandmarkSelection.status");
 }
@@ -125,7 +155,27 @@ std::size_t LandmarkSetBytes(const LandmarkSet& s) {
   return 16 + s.ids.size() * 8 + s.positions.size() * 8 + s.descriptors.size();
 }
 
+std::size_t LandmarkRecordsBytes(const LandmarkRecords& s) {
+  return 16 + s.ids.size() + s.positions.size() * 4 + s.descriptors.size();
+}
+
 std::string Count(std::size_t n) { return std::to_string(n); }
+
+// The first id two ascending id lists share, or -1.
+std::int64_t FirstShared(const std::vector<std::int64_t>& a, const std::vector<std::int64_t>& b) {
+  auto i = a.begin();
+  auto j = b.begin();
+  while (i != a.end() && j != b.end()) {
+    if (*i < *j) {
+      ++i;
+    } else if (*j < *i) {
+      ++j;
+    } else {
+      return *i;
+    }
+  }
+  return -1;
+}
 
 constexpr std::array<std::string_view, 2> kPurposeNames = {"track", "relocalize"};
 
@@ -147,24 +197,39 @@ void LandmarkSet::Add(std::int64_t id, const Eigen::Vector3d& position,
   descriptors.insert(descriptors.end(), descriptor.begin(), descriptor.end());
 }
 
+namespace {
+
+// The column checks of LandmarkSet and LandmarkRecords: n landmarks ("landmarks" or "records"),
+// 3 finite positions and descriptor_bytes bytes each; name(i) names landmark i in a message.
+template <typename Position, typename Name>
+void RequireColumns(std::size_t n, const std::vector<Position>& positions, const std::vector<std::uint8_t>& descriptors,
+                    std::uint32_t descriptor_bytes, std::string_view where, std::string_view noun, Name name) {
+  if (positions.size() != 3 * n) {
+    Reject(where, "positions has " + Count(positions.size()) + " values for " + Count(n) + " " + std::string(noun) +
+                      " (3 each)");
+  }
+  if (descriptors.size() != n * descriptor_bytes) {
+    Reject(where, "descriptors has " + Count(descriptors.size()) + " bytes, " + Count(n) + " " + std::string(noun) +
+                      " * " + Count(descriptor_bytes) + " descriptor_bytes = " + Count(n * descriptor_bytes));
+  }
+  if (n > 0 && descriptor_bytes == 0) Reject(where, "descriptor_bytes is 0");
+  for (std::size_t i = 0; i < positions.size(); ++i) {
+    if (!std::isfinite(positions[i])) Reject(where, "position of " + name(i / 3) + " is not finite");
+  }
+}
+
+}  // namespace
+
 void Validate(const LandmarkSet& s, std::string_view where) {
-  const std::size_t n = s.ids.size();
-  if (s.positions.size() != 3 * n) {
-    Reject(where, "positions has " + Count(s.positions.size()) + " values for " + Count(n) +
-                      " landmarks (3 each)");
-  }
-  if (s.descriptors.size() != n * s.descriptor_bytes) {
-    Reject(where, "descriptors has " + Count(s.descriptors.size()) + " bytes, " + Count(n) +
-                      " landmarks * " + Count(s.descriptor_bytes) +
-                      " descriptor_bytes = " + Count(n * s.descriptor_bytes));
-  }
-  if (n > 0 && s.descriptor_bytes == 0) Reject(where, "descriptor_bytes is 0");
-  for (std::size_t i = 0; i < s.positions.size(); ++i) {
-    if (!std::isfinite(s.positions[i])) {
-      Reject(where, "position of landmark " + std::to_string(s.ids[i / 3]) + " is not finite");
-    }
-  }
+  RequireColumns(s.ids.size(), s.positions, s.descriptors, s.descriptor_bytes, where, "landmarks",
+                 [&](std::size_t i) { return "landmark " + std::to_string(s.ids[i]); });
   RequireLandmarkIds(s.ids, where, "ids");
+}
+
+void Validate(const LandmarkRecords& s, std::string_view where) {
+  const std::size_t n = UnpackIds(s.ids, std::string(where) + ".ids").size();
+  RequireColumns(n, s.positions, s.descriptors, s.descriptor_bytes, where, "records",
+                 [](std::size_t i) { return "record " + Count(i); });
 }
 
 void Validate(const LocalizationRequest& m) {
@@ -188,6 +253,10 @@ void Validate(const LocalizationRequest& m) {
                        " is not before request_id " + std::to_string(m.request_id));
   }
   RequireLandmarkIds(m.observed_landmarks, kWhere, "observed_landmarks");
+  if (m.cache_request_id >= m.request_id) {
+    Reject(kWhere, "cache_request_id " + std::to_string(m.cache_request_id) +
+                       " is not before request_id " + std::to_string(m.request_id));
+  }
 }
 
 void Validate(const LandmarkSelection& m) {
@@ -195,28 +264,56 @@ void Validate(const LandmarkSelection& m) {
   RequireNotEmpty(m.vehicle_id, kWhere, "vehicle_id");
   if (m.request_id == 0) Reject(kWhere, "request_id is 0 (ids start at 1)");
   RequireEnum(m.purpose, kPurposeNames, kWhere, "purpose");
-  Validate(m.landmarks, "LandmarkSelection.landmarks");
-  Validate(m.reference, "LandmarkSelection.reference");
-  if (m.landmarks.size() > m.candidate_count) {
-    Reject(kWhere, "landmarks has " + Count(m.landmarks.size()) + " landmarks, more than the " +
-                       Count(m.candidate_count) + " of candidate_count");
+  if (m.base_request_id >= m.request_id) {
+    Reject(kWhere, "base_request_id " + std::to_string(m.base_request_id) +
+                       " is not before request_id " + std::to_string(m.request_id));
   }
-  if (m.exploration_count > m.landmarks.size()) {
-    Reject(kWhere, "exploration_count " + Count(m.exploration_count) + " exceeds the " +
-                       Count(m.landmarks.size()) + " landmarks");
+  const std::vector<std::int64_t> evicted = UnpackIds(m.evicted, "LandmarkSelection.evicted");
+  const std::vector<std::int64_t> removed = UnpackIds(m.removed, "LandmarkSelection.removed");
+  const std::vector<std::int64_t> added = UnpackIds(m.added, "LandmarkSelection.added");
+  Validate(m.records, "LandmarkSelection.records");
+  Validate(m.reference, "LandmarkSelection.reference");
+  if (const std::int64_t id = FirstShared(added, removed); id >= 0) {
+    Reject(kWhere, "landmark " + std::to_string(id) + " is both added and removed");
+  }
+  if (const std::int64_t id = FirstShared(evicted, added); id >= 0) {
+    Reject(kWhere, "landmark " + std::to_string(id) + " is both evicted and added");
+  }
+  if (m.selected_count > m.candidate_count) {
+    Reject(kWhere, "selected_count " + Count(m.selected_count) + " exceeds candidate_count " +
+                       Count(m.candidate_count));
+  }
+  if (added.size() > m.selected_count) {
+    Reject(kWhere, "added has " + Count(added.size()) + " landmarks, more than the " +
+                       Count(m.selected_count) + " of selected_count");
+  }
+  if (m.exploration_count > m.selected_count) {
+    Reject(kWhere, "exploration_count " + Count(m.exploration_count) + " exceeds selected_count " +
+                       Count(m.selected_count));
   }
   if (!m.reference.empty()) {
     if (m.reference.size() != m.candidate_count) {
       Reject(kWhere, "reference has " + Count(m.reference.size()) + " landmarks, candidate_count " +
                          "is " + Count(m.candidate_count));
     }
-    if (!m.landmarks.empty() && m.reference.descriptor_bytes != m.landmarks.descriptor_bytes) {
-      Reject(kWhere, "reference.descriptor_bytes differs from landmarks.descriptor_bytes");
+    if (!m.records.empty() && m.reference.descriptor_bytes != m.records.descriptor_bytes) {
+      Reject(kWhere, "reference.descriptor_bytes " + Count(m.reference.descriptor_bytes) +
+                         " differs from records.descriptor_bytes " +
+                         Count(m.records.descriptor_bytes));
     }
   }
-  if (!m.status.empty() && !m.landmarks.empty()) {
-    Reject(kWhere, "status '" + m.status + "' reports a failure but landmarks has " +
-                       Count(m.landmarks.size()) + " landmarks");
+  if (!m.status.empty()) {
+    const auto failure = [&](const std::string& what) {
+      Reject(kWhere, "status '" + m.status + "' reports a failure but " + what);
+    };
+    if (m.base_request_id != 0) failure("base_request_id is " + std::to_string(m.base_request_id));
+    if (m.selected_count != 0) failure("selected_count is " + Count(m.selected_count));
+    if (!evicted.empty()) failure("evicted has " + Count(evicted.size()) + " landmarks");
+    if (!m.records.empty()) {
+      failure("records has " + Count(PackedIdCount(m.records.ids)) + " records");
+    }
+    if (!removed.empty()) failure("removed has " + Count(removed.size()) + " landmarks");
+    if (!added.empty()) failure("added has " + Count(added.size()) + " landmarks");
   }
 }
 
@@ -253,9 +350,10 @@ void Validate(const PoseEstimate& m) {
   }
 }
 
-PERENNIAL_MSG_DEFINE_CODEC(LocalizationRequest, 448 + 8 * m.observed_landmarks.size())
+PERENNIAL_MSG_DEFINE_CODEC(LocalizationRequest, 464 + 8 * m.observed_landmarks.size())
 PERENNIAL_MSG_DEFINE_CODEC(LandmarkSelection,
-                           128 + LandmarkSetBytes(m.landmarks) + LandmarkSetBytes(m.reference))
+                           160 + m.evicted.size() + LandmarkRecordsBytes(m.records) +
+                               m.removed.size() + m.added.size() + LandmarkSetBytes(m.reference))
 PERENNIAL_MSG_DEFINE_CODEC(PoseEstimate, 640 + 8 * m.observed_landmarks.size())
 
 }  // namespace perennial::msg

@@ -39,10 +39,14 @@ namespace topics {
 // keep-last 1 per vehicle, because a selector that falls behind should answer the newest frame.
 inline constexpr TopicSpec<msg::LocalizationRequest> kLocalizationRequest{
     "perennial/localization/request", kStateQos, true};
-// Selector -> vehicle, the downlink. state: a selection (~200 kB for 2000 landmarks) must arrive
-// whole, so reliable; a newer selection supersedes an older one still in flight, so keep-last 1
-// per vehicle and the bandwidth-limited link never carries a stale one; transient-local hands
-// a restarted pose solver the current selection.
+// Selector -> vehicle, the downlink: each selection as an update of the vehicle's landmark cache
+// (localization/downlink.h), ~1-3 kB under a 25 kB/s budget (a few fragments) instead of the
+// ~80 kB of the selection whole. state: reliable, since an update must arrive whole to be
+// applied; keep-last 1 per vehicle, so the bandwidth-limited link never carries a superseded
+// one. Dropping a superseded update is safe: the vehicle applies only the answer to its open
+// request, and its next request names the last update it applied, which the selector answers
+// against. Transient-local hands a restarted pose solver the newest sample, which it refuses
+// (it answers no open request of the new process).
 inline constexpr TopicSpec<msg::LandmarkSelection> kLandmarkSelection{
     "perennial/localization/selection", kStateQos, true};
 // Pose solver -> everyone, once per frame. stream: the newest estimate is what a monitor
@@ -74,6 +78,11 @@ inline constexpr TopicSpec<msg::Image> kImages{"perennial/vehicle/images", kStre
 inline constexpr TopicSpec<msg::PoseStamped> kFix{"perennial/vehicle/fix", kStateQos, true};
 // The rig's calibration, announced once. state: latched, so a service that starts later gets it.
 inline constexpr TopicSpec<msg::RigDescription> kRig{"perennial/vehicle/rig", kStateQos, true};
+// The vehicle's downlink budget for the selector's answers (bytes per second), announced by the
+// vehicle; the pose solver forwards it in every request. state: latched, so a pose solver that
+// starts or restarts after it was sent still gets it.
+inline constexpr TopicSpec<msg::VehicleLink> kVehicleLink{"perennial/vehicle/link", kStateQos,
+                                                          true};
 
 // ---- sortie upload, per vehicle ----
 
@@ -128,6 +137,7 @@ inline constexpr std::tuple kAllTopicSpecs{kLocalizationRequest,
                                            kImages,
                                            kFix,
                                            kRig,
+                                           kVehicleLink,
                                            kUploadChunk,
                                            kUploadStatus,
                                            kMapVersion,

@@ -26,10 +26,12 @@
 #include "perennial/msg/messages_map.h"
 #include "perennial/msg/messages_service.h"
 #include "perennial/msg/messages_upload.h"
+#include "perennial/msg/messages_vehicle.h"
 #include "perennial/msg/rig.h"
 #include "perennial/msg/sensors.h"
 #include "perennial/msg/service.h"
 #include "perennial/msg/upload.h"
+#include "perennial/msg/vehicle.h"
 
 namespace perennial::dds {
 
@@ -66,6 +68,7 @@ PERENNIAL_DDS_TRAITS(Image);
 PERENNIAL_DDS_TRAITS(Imu);
 PERENNIAL_DDS_TRAITS(WheelOdometry);
 PERENNIAL_DDS_TRAITS(RigDescription);
+PERENNIAL_DDS_TRAITS(VehicleLink);
 PERENNIAL_DDS_TRAITS(FeatureFrame);
 PERENNIAL_DDS_TRAITS(MapVersion);
 PERENNIAL_DDS_TRAITS(CommitRequest);

@@ -23,6 +23,8 @@
 #include <vector>
 
 #include "perennial/geometry/rigid3d.h"
+#include "perennial/localization/downlink.h"
+#include "perennial/localization/landmark_set.h"
 #include "perennial/localization/ranking.h"
 #include "perennial/map/map.h"
 
@@ -38,19 +40,6 @@ enum class RequestPurpose : int32_t {
 
 // "track", "relocalize".
 std::string_view RequestPurposeName(RequestPurpose purpose);
-
-// Landmarks as the pose tracker needs them: id, position in the map frame and one descriptor each.
-struct LandmarkSet {
-  uint32_t descriptor_bytes = 0;
-  std::vector<map::LandmarkId> ids;
-  std::vector<Eigen::Vector3d> positions;  // parallel to ids
-  std::vector<uint8_t> descriptors;        // ids.size() * descriptor_bytes, landmark after landmark
-
-  size_t size() const { return ids.size(); }
-  bool empty() const { return ids.empty(); }
-  // Throws InputError when the parallel arrays disagree in size or a position is not finite.
-  void Check(std::string_view what) const;
-};
 
 // What the vehicle asks for in iteration k.
 struct SelectionRequest {
@@ -71,6 +60,10 @@ struct SelectionRequest {
   uint64_t feedback_request_id = 0;
   map::MapVersion feedback_map_version = 0;
   std::vector<map::LandmarkId> observed;
+  // The vehicle's landmark cache (downlink.h): the selection whose update it applied last (0:
+  // empty), and the vehicle's downlink budget in bytes per second (0: none).
+  uint64_t cache_request_id = 0;
+  uint32_t downlink_budget = 0;
 };
 
 struct Selection {
@@ -78,9 +71,13 @@ struct Selection {
   map::MapVersion map_version = 0;
   RequestPurpose purpose = RequestPurpose::kTrack;
   size_t candidates = 0;   // |C_k|
-  size_t exploration = 0;  // the last `exploration` landmarks came from the exploration quota
-  LandmarkSet landmarks;   // S_k, best first
-  LandmarkSet reference;   // C_k, when asked for
+  size_t exploration = 0;  // how many landmarks of S_k came from the exploration quota
+  // S_k. From the selector: best first (kTrack), the landmarks the update makes the vehicle's
+  // cache select. On the vehicle, after DownlinkReceiver::Receive: the cache's, ascending ids.
+  LandmarkSet landmarks;
+  // S_k as the downlink carries it: the update of the vehicle's cache.
+  CacheUpdate update;
+  LandmarkSet reference;   // C_k, when asked for (sent whole: evaluation only)
   std::string status;      // empty when landmarks were selected, else why not
 
   bool ok() const { return status.empty(); }
@@ -93,6 +90,7 @@ struct LandmarkSelectorOptions {
   // kRelocalize: wider than the candidate radius, since a vehicle that lost track for a few
   // iterations has dead-reckoned away from where it is.
   double relocalization_radius_m = 60.0;
+  DownlinkOptions downlink;
 
   bool Check(std::string* why) const;
 };
@@ -106,6 +104,7 @@ struct VehicleSelectorStats {
   // older map version.
   uint64_t feedback_dropped = 0;
   uint64_t landmarks_sent = 0;
+  DownlinkStats downlink;
 };
 
 class LandmarkSelector {
@@ -118,7 +117,8 @@ class LandmarkSelector {
   // malformed request (request id 0 or not above the vehicle's last one, a kTrack request without
   // prior, a non-finite prior, feedback that is not a subset of the selection it names); the
   // vehicle's state is then unchanged. Every other outcome (no candidate) is a Selection whose
-  // status says why.
+  // status says why. S_k goes through the vehicle's DownlinkEncoder (downlink.h): what the
+  // budget defers is not in S_k, and the feedback of the next request refers to what was sent.
   Selection Select(const std::string& vehicle, const SelectionRequest& request);
 
   // Moves to another map version (see the header comment). Throws like the constructor.
@@ -136,6 +136,8 @@ class LandmarkSelector {
 
  private:
   struct VehicleState {
+    VehicleState(Ranker r, const DownlinkOptions& downlink_options)
+        : ranker(std::move(r)), downlink(downlink_options) {}
     Ranker ranker;
     uint64_t last_request_id = 0;
     int64_t last_stamp_ns = 0;
@@ -143,6 +145,7 @@ class LandmarkSelector {
     uint64_t selection_request_id = 0;
     map::MapVersion selection_version = 0;
     std::vector<uint32_t> selection;  // landmark indices of this map, S_k's order
+    DownlinkEncoder downlink;
     VehicleSelectorStats stats;
   };
 

@@ -17,7 +17,11 @@ namespace perennial::localization {
 msg::LocalizationRequest ToMessage(const SelectionRequest& request, const std::string& vehicle_id);
 SelectionRequest FromMessage(const msg::LocalizationRequest& message);
 
+// A selection goes down as its cache update (Selection::update; `landmarks` stays behind, the
+// vehicle's DownlinkReceiver makes it from its cache). ToMessage throws InputError for a record
+// whose position is not exact in float32 (DownlinkPosition).
 msg::LandmarkSelection ToMessage(const Selection& selection, const std::string& vehicle_id, int64_t stamp_ns);
+// The selection with its update and without landmarks (DownlinkReceiver::Receive fills them).
 Selection FromMessage(const msg::LandmarkSelection& message);
 
 msg::PoseEstimate ToMessage(const IterationResult& result, const std::string& vehicle_id);

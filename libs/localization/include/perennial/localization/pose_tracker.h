@@ -156,6 +156,8 @@ class PoseTracker {
   }
 
   bool iteration_open() const { return open_.has_value(); }
+  // The request the open iteration waits for an answer to (0 when none is open).
+  uint64_t open_request_id() const { return open_ ? open_->request.request_id : 0; }
   // The stamp of the last frame begun; nullopt before the first (and after Reset).
   const std::optional<int64_t>& last_stamp_ns() const { return last_ns_; }
   // The last pose (refined, or dead-reckoned while lost); nullopt before the first fix.

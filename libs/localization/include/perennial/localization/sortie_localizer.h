@@ -43,8 +43,11 @@ struct SortieLocalizerOptions {
   InitialPose initial = InitialPose::kGroundTruth;
   // One step, "localize <file>", in frames (none when empty).
   ProgressCallback progress;
-  // Each selection as the selector answered it, in order (the downlink's benchmark); may be empty.
-  std::function<void(const Selection&)> on_selection;
+  // The vehicle's downlink budget in bytes per second (0: none), sent with every request.
+  uint32_t downlink_budget = 0;
+  // Each request as sent and the selector's answer, in order (the downlink's benchmark); may be
+  // empty.
+  std::function<void(const SelectionRequest&, const Selection&)> on_selection;
 
   bool Check(std::string* why) const;
 };

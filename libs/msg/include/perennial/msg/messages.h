@@ -10,8 +10,8 @@
 // sizes that do not add up, ...). Neither ever reads or writes out of bounds.
 //
 // This header holds the recorded types (sensors, rig, features, the map version); the mesh's
-// traffic is in messages_localization.h, messages_map.h, messages_upload.h and
-// messages_service.h, the simulator's ground truth in messages_sim.h.
+// traffic is in messages_localization.h, messages_map.h, messages_upload.h, messages_service.h
+// and messages_vehicle.h (the vehicle's link), the simulator's ground truth in messages_sim.h.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>

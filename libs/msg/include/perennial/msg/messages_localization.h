@@ -51,7 +51,7 @@ struct LandmarkSet {
 // prior_covariance a valid PoseCovariance (also without a prior: they are on the wire), and the
 // feedback adds up: without it (feedback_request_id 0) feedback_map_version is 0 and
 // observed_landmarks empty; with it feedback_request_id < request_id; observed_landmarks are
-// valid, unique landmark ids.
+// valid, unique landmark ids; and cache_request_id < request_id (0 included).
 struct LocalizationRequest {
   Header header;
   std::string vehicle_id;
@@ -66,13 +66,32 @@ struct LocalizationRequest {
   std::uint64_t feedback_request_id = 0;
   std::uint64_t feedback_map_version = 0;
   std::vector<std::int64_t> observed_landmarks;
+  std::uint64_t cache_request_id = 0;
+  std::uint32_t downlink_budget = 0;
   friend bool operator==(const LocalizationRequest&, const LocalizationRequest&) = default;
 };
 
-// Landmark selector -> vehicle. Valid when vehicle_id is not empty, request_id > 0, purpose is a
-// RequestPurpose, both sets are valid, landmarks.size() <= candidate_count, exploration_count <=
-// landmarks.size(), a non-empty reference holds candidate_count landmarks with the selection's
-// descriptor size, and a selection with a status (a failure) holds no landmark.
+// Landmark records packed for the downlink: ids packed (packed_ids.h), float32 positions (3 per
+// id), one descriptor of descriptor_bytes per id. Valid when the ids unpack, the sizes add up,
+// every position is finite and descriptor_bytes > 0 when there is a record.
+struct LandmarkRecords {
+  std::uint32_t descriptor_bytes = 0;
+  std::vector<std::uint8_t> ids;
+  std::vector<float> positions;
+  std::vector<std::uint8_t> descriptors;
+
+  bool empty() const { return ids.empty(); }
+  friend bool operator==(const LandmarkRecords&, const LandmarkRecords&) = default;
+};
+
+// Landmark selector -> vehicle: S_k as an update of the vehicle's landmark cache (the IDL has the
+// order in which it applies). Valid when vehicle_id is not empty, request_id > 0, purpose is a
+// RequestPurpose, base_request_id < request_id, evicted, removed and added unpack
+// (packed_ids.h), records are valid, added and removed share no id, no evicted id is in added,
+// selected_count <= candidate_count, added.size() <= selected_count, exploration_count <=
+// selected_count, the reference is valid and when not empty holds candidate_count landmarks
+// (with records' descriptor size when both have landmarks), and a selection with a status (a
+// failure) has base 0 and nothing selected, evicted, recorded, removed or added.
 struct LandmarkSelection {
   Header header;
   std::string vehicle_id;
@@ -81,7 +100,13 @@ struct LandmarkSelection {
   RequestPurpose purpose = RequestPurpose::kTrack;
   std::uint32_t candidate_count = 0;
   std::uint32_t exploration_count = 0;
-  LandmarkSet landmarks;
+  std::uint64_t base_request_id = 0;
+  std::uint32_t selected_count = 0;
+  std::vector<std::uint8_t> evicted;
+  LandmarkRecords records;
+  std::vector<std::uint8_t> removed;
+  std::vector<std::uint8_t> added;
+  std::uint32_t deferred_count = 0;
   LandmarkSet reference;
   std::string status;
   friend bool operator==(const LandmarkSelection&, const LandmarkSelection&) = default;
@@ -121,6 +146,7 @@ PERENNIAL_MSG_MESSAGE(PoseEstimate, "perennial/msg/localization.idl");
 
 // Throw InputError("<Type>: <field> ...") when the message breaks its contract above.
 void Validate(const LandmarkSet& set, std::string_view where = "LandmarkSet");
+void Validate(const LandmarkRecords& records, std::string_view where = "LandmarkRecords");
 void Validate(const LocalizationRequest& message);
 void Validate(const LandmarkSelection& message);
 void Validate(const PoseEstimate& message);

@@ -14,6 +14,8 @@
 #include "perennial/msg/messages_map.h"
 #include "perennial/msg/messages_service.h"
 #include "perennial/msg/messages_upload.h"
+#include "perennial/msg/messages_vehicle.h"
+#include "perennial/msg/packed_ids.h"
 
 namespace perennial::msg::testing {
 
@@ -92,6 +94,15 @@ inline RigDescription ExampleRig(std::string vehicle_id) {
   return m;
 }
 
+inline VehicleLink ExampleVehicleLink(std::string vehicle_id = "vehicle-7",
+                                      std::uint32_t downlink_budget = 25'000) {
+  VehicleLink m;
+  m.header = ExampleHeader(1'403'715'273'000'000'000, "base_link");
+  m.vehicle_id = std::move(vehicle_id);
+  m.downlink_budget = downlink_budget;
+  return m;
+}
+
 // `keypoints` features per camera, two cameras; the second without the optional columns.
 inline FeatureFrame ExampleFeatureFrame(std::uint32_t keypoints, std::uint64_t frame_index = 42) {
   FeatureFrame m;
@@ -166,6 +177,28 @@ inline LandmarkSet ExampleLandmarkSet(std::size_t count, std::int64_t first_id =
   return s;
 }
 
+// The ids of ExampleLandmarkSet(count, first_id) and ExampleLandmarkRecords(count, first_id).
+inline std::vector<std::int64_t> ExampleLandmarkIds(std::size_t count,
+                                                    std::int64_t first_id = 1000) {
+  std::vector<std::int64_t> ids;
+  for (std::size_t i = 0; i < count; ++i) {
+    ids.push_back(first_id + 3 * static_cast<std::int64_t>(i));
+  }
+  return ids;
+}
+
+// The landmarks of ExampleLandmarkSet(count, first_id) as downlink records: packed ids, float32
+// positions, the same 64-byte descriptors.
+inline LandmarkRecords ExampleLandmarkRecords(std::size_t count, std::int64_t first_id = 1000) {
+  const LandmarkSet set = ExampleLandmarkSet(count, first_id);
+  LandmarkRecords r;
+  r.descriptor_bytes = set.descriptor_bytes;
+  r.ids = PackIds(set.ids);
+  for (const double p : set.positions) r.positions.push_back(static_cast<float>(p));
+  r.descriptors = set.descriptors;
+  return r;
+}
+
 inline LocalizationRequest ExampleLocalizationRequest(std::uint64_t request_id = 7) {
   LocalizationRequest m;
   m.header = ExampleHeader(1'403'715'273'262'142'976, "map");
@@ -180,11 +213,17 @@ inline LocalizationRequest ExampleLocalizationRequest(std::uint64_t request_id =
   m.feedback_request_id = request_id - 1;
   m.feedback_map_version = 3;
   m.observed_landmarks = {1000, 1003, 1012, 1021};
+  m.cache_request_id = request_id > 2 ? request_id - 2 : 0;
+  m.downlink_budget = 250'000;
   return m;
 }
 
 // A TRACK selection of `selected` landmarks out of `candidates` (>= selected), with the
-// reference when `with_reference`.
+// reference when `with_reference`. For selected > 0 it updates the cache of selection 5: the
+// records of ExampleLandmarkRecords(selected) are added, three landmarks of selection 5 (20, 21
+// and 400) removed, three records (21, 400, 996) evicted, and a few landmarks deferred. For
+// selected == 0 the update is empty (base 0, nothing removed, evicted or deferred): with a status
+// it is a valid failure.
 inline LandmarkSelection ExampleLandmarkSelection(std::size_t selected, std::size_t candidates,
                                                   bool with_reference = false) {
   LandmarkSelection m;
@@ -195,7 +234,15 @@ inline LandmarkSelection ExampleLandmarkSelection(std::size_t selected, std::siz
   m.purpose = RequestPurpose::kTrack;
   m.candidate_count = static_cast<std::uint32_t>(candidates);
   m.exploration_count = static_cast<std::uint32_t>(selected / 10);
-  m.landmarks = ExampleLandmarkSet(selected);
+  if (selected > 0) {
+    m.base_request_id = 5;
+    m.selected_count = static_cast<std::uint32_t>(selected);
+    m.evicted = PackIds(std::vector<std::int64_t>{21, 400, 996});
+    m.records = ExampleLandmarkRecords(selected);
+    m.removed = PackIds(std::vector<std::int64_t>{20, 21, 400});
+    m.added = m.records.ids;
+    m.deferred_count = static_cast<std::uint32_t>(selected / 4 + 2);
+  }
   if (with_reference) m.reference = ExampleLandmarkSet(candidates);
   return m;
 }

@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
 #include <string>
 
 namespace perennial::testing {
@@ -36,6 +38,13 @@ inline CommandResult RunCommand(const std::string& command) {
   std::error_code ec;
   std::filesystem::remove(err_file, ec);
   return result;
+}
+
+// The JSON a command printed; throws std::runtime_error naming `what`, the exit code and the
+// command's stderr when it failed.
+inline nlohmann::json CommandJson(const CommandResult& r, const std::string& what) {
+  if (r.exit_code != 0) throw std::runtime_error(what + " failed (" + std::to_string(r.exit_code) + "): " + r.err);
+  return nlohmann::json::parse(r.out);
 }
 
 }  // namespace perennial::testing
