@@ -11,8 +11,11 @@
 // The naive figure is the selection sent whole (every record of S_k, CDR: 8-byte id, 3 doubles,
 // the descriptor, every iteration), as the mesh did before the cache.
 //
+// With --warm one vehicle drives the sorties in order and keeps its cache between them (the
+// mesh's pose solver and selector do); without it every sortie starts from an empty cache.
+//
 //   bench_downlink --map MAP --sortie FILE [--sortie FILE]... [--budgets 0,10000,25000,...]
-//                  [--ranking frank --sr 0.2] [--max-landmarks N] [--keypoints N] [--json OUT]
+//                  [--warm] [--frames SLICE] [--ranking frank --sr 0.2] [--max-landmarks N] [--keypoints N] [--json OUT]
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
@@ -48,7 +51,7 @@ double Rate(uint64_t bytes, double seconds) { return seconds > 0 ? static_cast<d
 
 int Main(int argc, char** argv) {
   CLI::App app{"One vehicle's downlink under the landmark cache and a byte budget, on real runs"};
-  std::string map_path, ranking = "frank", json_out;
+  std::string map_path, ranking = "frank", json_out, frames = "::";
   std::vector<std::string> sorties;
   std::vector<double> budgets = {0, 10'000, 25'000, 50'000, 100'000, 200'000};
   double sr = 0.2;
@@ -59,10 +62,17 @@ int Main(int argc, char** argv) {
   app.add_option("--budgets", budgets, "downlink budgets in bytes/s; 0 (none) first, the reference")
       ->delimiter(',')
       ->capture_default_str();
+  app.add_option("--frames", frames, "START:END[:STEP] slice of every sortie's frames")->capture_default_str();
   app.add_option("--ranking", ranking, "ranking function")->capture_default_str();
   app.add_option("--sr", sr, "selection ratio")->capture_default_str();
   app.add_option("--max-landmarks", max_landmarks, "m: most landmarks selected (0: no cap)")->capture_default_str();
   app.add_option("--keypoints", keypoints, "keypoints per image, for sorties with images")->capture_default_str();
+  bool warm = false;
+  size_t cache_capacity = localization::DownlinkOptions{}.cache_capacity;
+  app.add_option("--cache-capacity", cache_capacity, "records the vehicle's cache holds at most")->capture_default_str();
+  app.add_flag("--warm", warm,
+               "one vehicle drives the sorties in order and keeps its cache (as the mesh's pose solver does); "
+               "without it each sortie starts with an empty cache");
   app.add_option("--json", json_out, "write the figures as JSON");
   CLI11_PARSE(app, argc, argv);
   if (budgets.empty() || budgets.front() != 0.0) {
@@ -73,7 +83,7 @@ int Main(int argc, char** argv) {
   const map::Map map = map::MapStore::Open(map_path, map::OpenMode::kReadOnly).Load();
   std::vector<io::Sortie> loaded;
   for (const std::string& path : sorties) {
-    io::Sortie sortie = io::ReadSortie(path, io::ParseFrameSlice("::"));
+    io::Sortie sortie = io::ReadSortie(path, io::ParseFrameSlice(frames));
     features::ExtractorOptions extractor;
     extractor.max_keypoints = keypoints;
     features::ExtractSortieFeatures(&sortie, extractor, false);
@@ -85,13 +95,16 @@ int Main(int argc, char** argv) {
               "sent kB/s", "max kB", "rec/it", "defer/it", "localized", "lost", "rms m", "rms/ref");
   for (const double budget : budgets) {
     Run r;
+    localization::SortieLocalizerOptions options;
+    options.selector.ranker.function = localization::ParseRankingFunction(ranking);
+    options.selector.ranker.selection.selection_ratio = sr;
+    if (max_landmarks > 0) options.selector.ranker.selection.max_landmarks = max_landmarks;
+    options.downlink_budget = static_cast<uint32_t>(budget);
+    options.selector.downlink.cache_capacity = cache_capacity;
+    localization::VehicleAcrossSorties vehicle(map, options);
     for (size_t s = 0; s < loaded.size(); ++s) {
       const io::Sortie& sortie = loaded[s];
-      localization::SortieLocalizerOptions options;
-      options.selector.ranker.function = localization::ParseRankingFunction(ranking);
-      options.selector.ranker.selection.selection_ratio = sr;
-      if (max_landmarks > 0) options.selector.ranker.selection.max_landmarks = max_landmarks;
-      options.downlink_budget = static_cast<uint32_t>(budget);
+      std::fprintf(stderr, "bench_downlink: budget %.0f B/s: sortie %zu/%zu\n", budget, s + 1, loaded.size());
       options.on_selection = [&](const localization::SelectionRequest&, const localization::Selection& selection) {
         const msg::LandmarkSelection m = localization::ToMessage(selection, "car-1", 0);
         const size_t payload = msg::Encode(m).size();
@@ -108,7 +121,8 @@ int Main(int argc, char** argv) {
         r.records += selection.update.records.size();
         r.deferred += selection.update.deferred;
       };
-      const localization::SortieLocalization run = localization::LocalizeSortie(map, sortie, options);
+      const localization::SortieLocalization run =
+          warm ? localization::LocalizeSortie(vehicle, sortie, options) : localization::LocalizeSortie(map, sortie, options);
       r.iterations += run.iterations.size();
       r.localized += run.localized;
       for (const localization::SortieIteration& it : run.iterations) {
@@ -179,7 +193,7 @@ int Main(int argc, char** argv) {
                       {"rms_gt_m", cur.gt_n ? std::sqrt(cur.sum_sq / static_cast<double>(cur.gt_n)) : -1.0},
                       {"rms_ratio_on_common_frames", both_ref_sq > 0 ? std::sqrt(both_sq / both_ref_sq) : -1.0}});
     }
-    std::ofstream(json_out) << nlohmann::json{{"map", map_path}, {"sorties", sorties}, {"ranking", ranking},
+    std::ofstream(json_out) << nlohmann::json{{"map", map_path}, {"sorties", sorties}, {"warm", warm}, {"cache_capacity", cache_capacity}, {"ranking", ranking},
                                               {"sr", sr}, {"max_landmarks", max_landmarks}, {"runs", rows}}
                                    .dump(2)
                             << "\n";

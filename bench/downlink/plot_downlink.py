@@ -2,7 +2,7 @@
 """The downlink's budget curve from bench_downlink --json: what was sent against the budget, and
 the RMS and localized share the localization kept.
 
-    bench/downlink/plot_downlink.py build/bench/downlink.json build/bench/downlink.png
+    bench/downlink/plot_downlink.py OUT.png RUN.json [RUN.json ...]
 """
 import json
 import sys
@@ -13,9 +13,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
-def main(src, out):
-    data = json.load(open(src))
-    runs = data["runs"]
+def main(out, *sources):
+    # Several files of one world (budgets split over processes): one curve, the first's reference.
+    data = json.load(open(sources[0]))
+    for extra in sources[1:]:
+        more = json.load(open(extra))
+        data["runs"] += [r for r in more["runs"] if r["budget_bytes_per_s"] > 0]
+    runs = [data["runs"][0]] + sorted(data["runs"][1:], key=lambda r: r["budget_bytes_per_s"])
     ref = runs[0]
     limited = [r for r in runs if r["budget_bytes_per_s"] > 0]
     budgets = [r["budget_bytes_per_s"] / 1e3 for r in limited]
@@ -25,7 +29,7 @@ def main(src, out):
     a.axhline(ref["sent_bytes_per_s"] / 1e3, color="C2", ls="--", label="cache, no budget")
     a.axhline(ref["naive_bytes_per_s"] / 1e3, color="C3", ls="--", label="selection sent whole")
     a.set_xlabel("downlink budget (kB/s)")
-    a.set_ylabel("downlink payload (kB/s, 12.5 Hz)")
+    a.set_ylabel("downlink payload (kB/s of the sorties' clock)")
     a.legend(fontsize=8)
     a.grid(True, which="both", alpha=0.3)
     b.semilogx(budgets, [r["rms_ratio_on_common_frames"] for r in limited], "o-", label="RMS / RMS without budget")
@@ -37,11 +41,12 @@ def main(src, out):
     b.set_ylabel("ratio to the run without a budget")
     b.legend(fontsize=8)
     b.grid(True, which="both", alpha=0.3)
-    fig.suptitle("Downlink under a byte budget: %d sorties, %s sr %.2f" % (len(data["sorties"]), data["ranking"], data["sr"]))
+    fig.suptitle("Downlink under a byte budget: %d sorties (%s cache), %s sr %.2f"
+                 % (len(data["sorties"]), "warm" if data.get("warm") else "cold", data["ranking"], data["sr"]))
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     print("wrote", out)
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2])
+    main(sys.argv[1], *sys.argv[2:])

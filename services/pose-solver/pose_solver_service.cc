@@ -76,6 +76,7 @@ void PoseSolverService::OnConfigure(YamlFields& f) {
   PoseSolverOptions o;
   f.GetString("vehicle", &o.vehicle);
   f.GetNumber("selection_timeout_ms", 1.0, 600000.0, &o.selection_timeout_ms);
+  f.GetNumber("degraded_timeout_ms", 1.0, 600000.0, &o.degraded_timeout_ms);
   f.GetNumber("input_wait_ms", 0.0, 60000.0, &o.input_wait_ms);
   f.GetInt("max_queued_frames", 1, 1000, &o.max_queued_frames);
   uint64_t budget = o.downlink_budget;
@@ -103,6 +104,7 @@ std::string PoseSolverService::EffectiveOptions() const {
   std::ostringstream s;
   s << "vehicle: " << options_.vehicle << "\n"
     << "selection_timeout_ms: " << options_.selection_timeout_ms << "\n"
+    << "degraded_timeout_ms: " << options_.degraded_timeout_ms << "\n"
     << "input_wait_ms: " << options_.input_wait_ms << "\n"
     << "max_queued_frames: " << options_.max_queued_frames << "\n"
     << "downlink_budget: " << options_.downlink_budget << (options_.downlink_budget ? "" : "  # none") << "\n"
@@ -117,6 +119,9 @@ nlohmann::json PoseSolverService::Detail() const {
           {"iterations", iterations_},
           {"localized", localized_},
           {"abandoned", abandoned_},
+          {"answered_from_cache", answered_from_cache_},
+          {"late_updates_applied", late_updates_applied_},
+          {"degraded", degraded_},
           {"frames_dropped", frames_dropped_},
           {"selections", selections_},
           {"downlink_payload_bytes", downlink_payload_bytes_},
@@ -170,18 +175,27 @@ void PoseSolverService::OnSelection(const msg::LandmarkSelection& m) {
   const size_t payload = msg::Encode(m).size();
   downlink_payload_bytes_ += payload;
   downlink_wire_bytes_ += dds::WireBytesEstimate(payload);
-  if (!tracker_ || !tracker_->iteration_open()) {
-    throw InputError("selection for request " + std::to_string(m.request_id) + " while no request is open");
-  }
   if (m.map_version < last_map_version_) {
     throw InputError("selection for map version " + std::to_string(m.map_version) + ", older than version " +
                      std::to_string(last_map_version_) + " already used");
   }
-  if (m.request_id != tracker_->open_request_id()) {
-    throw InputError("selection for request " + std::to_string(m.request_id) + ", the open one is " +
-                     std::to_string(tracker_->open_request_id()));
+  if (!tracker_ || m.request_id != tracker_->open_request_id()) {
+    // Late: its frame was solved on the cache meanwhile. Its update still applies when it was
+    // made for the cache as it is (nothing was applied since), which refreshes the landmarks the
+    // next fallback uses; anything else is refused.
+    if (tracker_ && downlink_.Absorb(localization::FromMessage(m))) {
+      ++late_updates_applied_;
+      last_map_version_ = m.map_version;
+      degraded_ = false;
+      return;
+    }
+    throw InputError("selection for request " + std::to_string(m.request_id) + ", " +
+                     (tracker_ && tracker_->iteration_open()
+                          ? "the open one is " + std::to_string(tracker_->open_request_id())
+                          : std::string("while no request is open")));
   }
-  // Only the answer to the open request is applied to the cache (a late one never is).
+  degraded_ = false;
+  // Only the answer to the open request is used for its frame.
   const localization::Selection selection = downlink_.Receive(localization::FromMessage(m));
   const localization::TrackerStep step = tracker_->Continue(selection);
   last_map_version_ = m.map_version;
@@ -290,7 +304,33 @@ void PoseSolverService::Tick(int64_t now_ns) {
   if (state() != service::LifecycleState::kActive || !tracker_) return;
   if (tracker_->iteration_open()) {
     if (!request_sent_ns_) request_sent_ns_ = now_ns;
-    if (static_cast<double>(now_ns - *request_sent_ns_) > options_.selection_timeout_ms * 1e6) {
+    // After one fallback the vehicle waits only degraded_timeout_ms for an answer, until one
+    // comes in time again: a selector that is away must not make every frame wait the full
+    // timeout while frames queue up behind it.
+    const double timeout_ms =
+        degraded_ ? std::min(options_.degraded_timeout_ms, options_.selection_timeout_ms) : options_.selection_timeout_ms;
+    if (static_cast<double>(now_ns - *request_sent_ns_) > timeout_ms * 1e6) {
+      if (!downlink_.cache().selection().empty()) {
+        degraded_ = true;
+        // No answer (the selector is away or the link is down): the vehicle goes on with the
+        // landmarks it holds, its cache's last selection, from near where it is now. The
+        // feedback on it is dropped by the selector (it names a request it did not answer).
+        localization::Selection held;
+        held.request_id = tracker_->open_request_id();
+        held.map_version = static_cast<map::MapVersion>(last_map_version_);
+        held.landmarks = downlink_.cache().SelectionSet();
+        held.candidates = held.landmarks.size();
+        ++answered_from_cache_;
+        request_sent_ns_.reset();
+        const localization::TrackerStep step = tracker_->Continue(held);
+        if (step.request) {
+          Send(*step.request);
+        } else {
+          Publish(*step.result);
+          TryBegin();
+        }
+        return;
+      }
       ++abandoned_;
       Publish(tracker_->Abandon("no selection within " + std::to_string(options_.selection_timeout_ms) + " ms"));
       TryBegin();

@@ -12,7 +12,12 @@
 // odometry never reported does not wait. Frames are taken in order; when more than
 // max_queued_frames wait, the oldest are dropped (counted), since a late pose is worth less than
 // a current one. An open request that got no selection within selection_timeout_ms (Tick) is
-// abandoned: the iteration counts as lost and the vehicle dead-reckons.
+// solved against the landmarks the cache holds for its last selection (a selector that died or
+// a link that dropped does not leave the vehicle lost while it holds landmarks of where it is);
+// with an empty cache it is abandoned: the iteration counts as lost and the vehicle dead-reckons.
+// After such a fallback the pose solver waits only degraded_timeout_ms for the next answers, until
+// one comes in time; an answer that comes after its frame was solved on the cache still updates
+// the cache when it was made for the cache as it is.
 //
 // The downlink: selections arrive as updates of the vehicle's landmark cache
 // (localization/downlink.h); each request names the update the cache applied last and the
@@ -32,6 +37,9 @@ namespace perennial::services {
 struct PoseSolverOptions {
   std::string vehicle;
   double selection_timeout_ms = 1000.0;
+  // Once a request was solved on the cache, the wait for the next answers (one frame at
+  // 12.5 Hz is 80 ms), until an answer comes in time again.
+  double degraded_timeout_ms = 50.0;
   double input_wait_ms = 1000.0;
   int max_queued_frames = 8;
   // The vehicle's downlink budget in bytes per second, sent with every request (0: none).
@@ -92,6 +100,9 @@ class PoseSolverService : public service::Node {
   uint64_t iterations_ = 0;
   uint64_t localized_ = 0;
   uint64_t abandoned_ = 0;
+  uint64_t answered_from_cache_ = 0;  // requests that timed out, solved on the cache's landmarks
+  uint64_t late_updates_applied_ = 0;  // answers that came after their frame, applied to the cache
+  bool degraded_ = false;              // the last request timed out and was solved on the cache
   uint64_t selections_ = 0;
   uint64_t downlink_payload_bytes_ = 0;
   uint64_t downlink_wire_bytes_ = 0;

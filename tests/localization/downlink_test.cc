@@ -137,6 +137,28 @@ TEST(Downlink, ALostUpdateIsNeverAppliedAndTheNextOneComesAgainstTheLastAcknowle
   EXPECT_EQ(copy.selection(), link.receiver.cache().selection());
 }
 
+TEST(Downlink, ALateAnswerUpdatesTheCacheOnlyWhenItFitsTheCacheAsItIs) {
+  const map::Map m(Landmarks(500));
+  Link link(DownlinkOptions{});
+  std::mt19937_64 rng(10);
+  std::vector<uint32_t> kept;
+  link.receiver.Receive(link.Send(m, Window(0, 100, &rng), &kept, 0));
+  // Its frame was solved on the cache meanwhile (the pose solver's fallback): it still fits.
+  const Selection late = link.Send(m, Window(40, 100, &rng), &kept, kFrameNs);
+  const Selection later = link.Send(m, Window(50, 100, &rng), &kept, 2 * kFrameNs);
+  EXPECT_TRUE(link.receiver.Absorb(late));
+  EXPECT_EQ(link.receiver.cache().selection(), IdsOf(m, Window(40, 100, &rng)));
+  // `later` was made against the cache before `late` was absorbed: refused, nothing changes.
+  const LandmarkCache before = link.receiver.cache();
+  EXPECT_FALSE(link.receiver.Absorb(later));
+  EXPECT_EQ(link.receiver.cache().request_id(), before.request_id());
+  EXPECT_EQ(link.receiver.cache().selection(), before.selection());
+  // The next request names the absorbed update, and the selector answers against it.
+  const Selection next = link.Send(m, Window(60, 100, &rng), &kept, 3 * kFrameNs);
+  EXPECT_EQ(next.update.base_request_id, late.request_id);
+  ExpectHolds(m, link.receiver.Receive(next), kept);
+}
+
 TEST(Downlink, ARestartedVehicleOrSelectorStartsFromAnEmptyCache) {
   const map::Map m(Landmarks(500));
   Link link(DownlinkOptions{});

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -89,7 +90,10 @@ class LaunchRestart : public ::testing::Test {
 // The map store and then the selector are killed while the vehicle drives the afternoon sortie in
 // real time (12.5 Hz). The map store is not on the vehicle's path (the selector holds a replica),
 // so its death costs no frame. The selector is: from its death until its successor holds the map
-// and answers, the pose solver gets no selection and reports those frames lost.
+// and answers, the pose solver gets no selection. It waits selection_timeout_ms (1 s) for the
+// first answer, while the frames behind it queue up (the oldest beyond max_queued_frames are
+// dropped: lost), then solves on the landmarks its cache holds and waits only degraded_timeout_ms
+// for the next answers: the vehicle keeps localizing on its cache until the new selector answers.
 TEST_F(LaunchRestart, KilledServicesAreRestartedAndTheVehicleLocalizesAgainWithinABoundOfFrames) {
   const std::string bin = testing::PerennialBin().string();
   ChildProcess launch({bin, "launch", (dir_ / "mesh.yaml").string(), "--tag", tag_, "--run-dir", (dir_ / "run").string()});
@@ -178,10 +182,11 @@ TEST_F(LaunchRestart, KilledServicesAreRestartedAndTheVehicleLocalizesAgainWithi
               static_cast<unsigned long long>(store_killed_at), static_cast<unsigned long long>(selector_killed_at), lost,
               first_lost, back_at);
   EXPECT_GE(first_lost, selector_killed_at) << "a frame was lost before the selector died";
-  // The bound: launch waits its back-off (0.5 s), then the new selector starts, is discovered,
-  // gets the map snapshot from the (restarted) map store and builds its classes: about 1 s for
-  // the quick map's 8,859 landmarks on this machine. 2.5 s in all is 32 frames at 12.5 Hz.
-  const size_t bound = static_cast<size_t>(12.5 * (kBackoffS + 2.0));
+  // The bound: the frames that arrive during the first wait for an answer (1 s, 12.5 frames)
+  // are all the vehicle can lose, the rest is solved on its cache. Without the cache it stayed
+  // lost until the new selector answered: launch's back-off (0.5 s), the new selector's start,
+  // discovery, the map snapshot and the classes (18 frames measured, of a bound of 31).
+  const size_t bound = static_cast<size_t>(std::ceil(12.5 * 1.0));
   EXPECT_LE(back_at - first_lost, bound) << "the vehicle stayed lost too long";
   EXPECT_EQ(lost, back_at - first_lost) << "frames were lost again after the vehicle was back";
   EXPECT_TRUE(localized.back()) << "iterations " << doc.at("iterations") << ", estimates " << doc.at("estimates")

@@ -202,10 +202,9 @@ bool DownlinkOptions::Check(std::string* why) const {
 }
 
 void DownlinkEncoder::Acknowledge(const map::Map& map, uint64_t acknowledged) {
-  if (acknowledged == mirror_.request_id()) {
-    pending_.clear();
-    return;
-  }
+  // The vehicle still holds the acknowledged cache: the updates sent since stay pending, since
+  // one may yet reach the vehicle late and be applied there (DownlinkReceiver::Absorb).
+  if (acknowledged == mirror_.request_id()) return;
   const auto it = std::find_if(pending_.begin(), pending_.end(),
                                [&](const Pending& p) { return p.request_id == acknowledged; });
   bool known = false;
@@ -227,8 +226,11 @@ void DownlinkEncoder::Acknowledge(const map::Map& map, uint64_t acknowledged) {
     if (acknowledged != 0) ++stats_.resets;  // the vehicle holds a cache this encoder does not know
     mirror_.Clear();
     gone_.clear();
+    pending_.clear();
+    return;
   }
-  pending_.clear();
+  // Those sent before the acknowledged one can no longer apply (their base is older).
+  std::erase_if(pending_, [&](const Pending& p) { return p.request_id <= acknowledged; });
 }
 
 void DownlinkEncoder::Refill(int64_t stamp_ns, double budget) {
@@ -389,6 +391,17 @@ std::vector<uint32_t> DownlinkEncoder::Encode(const map::Map& map, uint64_t requ
 void DownlinkReceiver::Prepare(SelectionRequest* request) const {
   request->cache_request_id = cache_.request_id();
   request->downlink_budget = budget_;
+}
+
+bool DownlinkReceiver::Absorb(const Selection& late) {
+  if (!late.ok()) return false;
+  try {
+    cache_.Apply(late.request_id, late.update);
+  } catch (const InputError&) {
+    return false;
+  }
+  ++applied_;
+  return true;
 }
 
 Selection DownlinkReceiver::Receive(Selection answer) {

@@ -95,18 +95,45 @@ void CheckSortieRig(const map::Map& map, const io::Sortie& sortie) {
                    known + "])");
 }
 
+VehicleAcrossSorties::VehicleAcrossSorties(const map::Map& map, const SortieLocalizerOptions& options)
+    : selector_(std::shared_ptr<const map::Map>(&map, [](const map::Map*) {}), options.selector),
+      downlink_(options.downlink_budget) {}
+
 SortieLocalization LocalizeSortie(const map::Map& map, const io::Sortie& sortie, const SortieLocalizerOptions& options) {
   std::string why;
   if (!options.Check(&why)) throw InputError("sortie localizer options: " + why);
+  if (map.landmarks().empty()) throw InputError("the map holds no landmark: nothing to localize against");
+  // The selector holds the map for this call only.
+  VehicleAcrossSorties vehicle(map, options);
+  return LocalizeSortie(vehicle, sortie, options);
+}
+
+SortieLocalization LocalizeSortie(VehicleAcrossSorties& vehicle, const io::Sortie& sortie,
+                                  const SortieLocalizerOptions& options) {
+  std::string why;
+  if (!options.Check(&why)) throw InputError("sortie localizer options: " + why);
+  const map::Map& map = vehicle.selector().map();
   const std::string where = sortie.path.string() + ": ";
   if (map.landmarks().empty()) throw InputError("the map holds no landmark: nothing to localize against");
   if (sortie.frames.empty()) throw InputError(where + "no frame to localize");
   if (!sortie.has_features) throw InputError(where + "the frames have no features (extract them first)");
   CheckSortieRig(map, sortie);
 
-  // The selector holds the map for this call only.
-  LandmarkSelector selector(std::shared_ptr<const map::Map>(&map, [](const map::Map*) {}), options.selector);
-  PoseTracker tracker(sortie.rig, options.tracker);
+  LandmarkSelector& selector = vehicle.selector();
+  std::optional<PoseTracker>& tracker_slot = vehicle.tracker();
+  const std::string layout = msg::RigLayout(sortie.rig_message);
+  if (!tracker_slot) {
+    tracker_slot.emplace(sortie.rig, options.tracker);
+    vehicle.set_name(sortie.rig_message.vehicle_id.empty() ? "vehicle" : sortie.rig_message.vehicle_id);
+    vehicle.set_rig_layout(layout);
+  } else {
+    if (layout != vehicle.rig_layout()) {
+      throw InputError(where + "the sortie's rig [" + layout + "] is not the rig of the vehicle's earlier sorties [" +
+                       vehicle.rig_layout() + "]");
+    }
+    tracker_slot->Reset();
+  }
+  PoseTracker& tracker = *tracker_slot;
   for (const io::SortieFrame& frame : sortie.frames) {
     for (const msg::CameraFeatures& features : frame.features.cameras) {
       if (features.count() > 0 && features.descriptor_bytes != selector.descriptor_bytes()) {
@@ -116,16 +143,16 @@ SortieLocalization LocalizeSortie(const map::Map& map, const io::Sortie& sortie,
       }
     }
   }
-  const std::string vehicle = sortie.rig_message.vehicle_id.empty() ? "vehicle" : sortie.rig_message.vehicle_id;
+  const std::string& name = vehicle.name();
   double selection_seconds = 0.0;
   // The vehicle's end of the downlink: the selection reaches the tracker through the landmark
   // cache, as over the mesh.
-  DownlinkReceiver downlink(options.downlink_budget);
+  DownlinkReceiver& downlink = vehicle.downlink();
   const auto select = [&](const SelectionRequest& tracker_request) {
     SelectionRequest request = tracker_request;
     downlink.Prepare(&request);
     const auto start = std::chrono::steady_clock::now();
-    Selection selection = selector.Select(vehicle, request);
+    Selection selection = selector.Select(name, request);
     selection_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (options.on_selection) options.on_selection(request, selection);
     return downlink.Receive(std::move(selection));

@@ -116,9 +116,11 @@ struct DownlinkOptions {
   // The bucket holds at most this many seconds of budget: how much a quiet spell lets one
   // answer spend at once (and how long it may take on a link of exactly the budget).
   double burst_s = 1.0;
-  // Records a vehicle's cache holds at most (64-byte descriptors: ~100 bytes each on the
-  // vehicle, 2 MB at the default).
-  size_t cache_capacity = 20000;
+  // Records a vehicle's cache holds at most: ~100 bytes each on the vehicle with 64-byte
+  // descriptors (20 MB at the default), ~60 in the selector's mirror. The default holds a
+  // district: the City's grown map (75,000 landmarks) 2.7 times; 20,000 held less than the
+  // candidates within 30 m of one City frame, and the cache evicted what it would send again.
+  size_t cache_capacity = 200000;
 
   bool Check(std::string* why) const;
 };
@@ -202,6 +204,10 @@ class DownlinkReceiver {
   // selection passes through. An update the cache cannot apply clears the cache (the next
   // request asks from an empty one) and becomes a failed selection that says why.
   Selection Receive(Selection answer);
+  // An answer that came after its frame was done otherwise (solved on the cache): applies its
+  // update when it fits the cache as it is; returns false, the cache unchanged, when it does not
+  // (or the selection failed).
+  bool Absorb(const Selection& late);
   // Forgets the cache (a restart of the vehicle).
   void Clear() { cache_.Clear(); }
 

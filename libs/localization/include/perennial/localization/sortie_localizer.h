@@ -22,6 +22,7 @@
 #include "perennial/common/progress.h"
 #include "perennial/eval/trajectory.h"
 #include "perennial/io/sortie.h"
+#include "perennial/localization/downlink.h"
 #include "perennial/localization/landmark_selector.h"
 #include "perennial/localization/pose_tracker.h"
 #include "perennial/map/map.h"
@@ -88,11 +89,43 @@ SortieLocalization SummarizeIterations(std::vector<SortieIteration> iterations);
 // (session condition msg::kRigCondition) and none of them has the sortie's (msg::RigLayout).
 void CheckSortieRig(const map::Map& map, const io::Sortie& sortie);
 
+// One vehicle over several sorties, as the mesh's pose solver and selector hold it when they keep
+// running between sorties: the selector (its ranking starts afresh with each sortie, its mirror of
+// the vehicle's landmark cache does not), the vehicle's cache (downlink.h), and one pose tracker,
+// reset between sorties, whose request ids go on. Made from the selector options and downlink
+// budget of `options`; the map must outlive it.
+class VehicleAcrossSorties {
+ public:
+  VehicleAcrossSorties(const map::Map& map, const SortieLocalizerOptions& options);
+
+  LandmarkSelector& selector() { return selector_; }
+  DownlinkReceiver& downlink() { return downlink_; }
+  // Null before the first sortie; every later sortie must have this rig.
+  std::optional<PoseTracker>& tracker() { return tracker_; }
+  const std::string& name() const { return name_; }
+  void set_name(std::string name) { name_ = std::move(name); }
+  // msg::RigLayout of the rig of its sorties (empty before the first).
+  const std::string& rig_layout() const { return rig_layout_; }
+  void set_rig_layout(std::string layout) { rig_layout_ = std::move(layout); }
+
+ private:
+  LandmarkSelector selector_;
+  DownlinkReceiver downlink_;
+  std::optional<PoseTracker> tracker_;
+  std::string name_;
+  std::string rig_layout_;
+};
+
 // Localizes every frame of `sortie` (its features must be present: features::ExtractSortieFeatures).
 // Throws InputError for options that do not Check, a sortie without frames or features, a frame
 // that does not fit the rig or has descriptors of another size than the map's, a rig that does
 // not fit the map (CheckSortieRig), and an empty map.
 SortieLocalization LocalizeSortie(const map::Map& map, const io::Sortie& sortie,
+                                  const SortieLocalizerOptions& options = {});
+// The same for the next sortie of `vehicle` (warm: its cache holds what earlier sorties were
+// sent). options.selector and options.downlink_budget are the vehicle's; the rest applies. Throws
+// like the above, and InputError for a sortie with another rig than the vehicle's earlier ones.
+SortieLocalization LocalizeSortie(VehicleAcrossSorties& vehicle, const io::Sortie& sortie,
                                   const SortieLocalizerOptions& options = {});
 
 }  // namespace perennial::localization
