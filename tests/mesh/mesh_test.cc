@@ -213,5 +213,18 @@ TEST(ServiceOptions, BadOptionsNameTheFieldAndExitWithTwo) {
   fs::remove_all(dir);
 }
 
+// The commands that talk to the mesh take --dds as the services do: a profile name or a Cyclone
+// DDS configuration file, which they read (it was taken for a profile name and refused).
+TEST(MeshCommands, DdsTakesAConfigurationFileAndAMissingOneIsAClearError) {
+  const std::string tag = " --tag dds-file-" + std::to_string(::getpid());
+  const fs::path file = testing::SourceDir() / "deploy" / "cyclonedds" / "loopback.xml";
+  const auto read = RunCommand(Bin() + " status --dds " + ShellQuote(file.string()) + tag);
+  EXPECT_EQ(read.exit_code, 0) << read.err;
+  EXPECT_NO_THROW(nlohmann::json::parse(read.out)) << read.out;
+  const auto missing = RunCommand(Bin() + " status --dds /nonexistent/perennial.xml" + tag);
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.err.find("cannot read /nonexistent/perennial.xml"), std::string::npos) << missing.err;
+}
+
 }  // namespace
 }  // namespace perennial
