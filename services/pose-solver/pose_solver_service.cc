@@ -1,5 +1,6 @@
 #include "pose_solver_service.h"
 
+#include <algorithm>
 #include <sstream>
 
 #include "perennial/common/error.h"
@@ -154,6 +155,7 @@ void PoseSolverService::OnRig(const msg::RigDescription& rig) {
 
 void PoseSolverService::Send(localization::SelectionRequest request) {
   downlink_.Prepare(&request);
+  last_request_sent_ = std::max(last_request_sent_, request.request_id);
   const msg::LocalizationRequest m = localization::ToMessage(request, options_.vehicle);
   io_->request.Write(m);
   uplink_payload_bytes_ += msg::Encode(m).size();
@@ -183,7 +185,9 @@ void PoseSolverService::OnSelection(const msg::LandmarkSelection& m) {
     // Late: its frame was solved on the cache meanwhile. Its update still applies when it was
     // made for the cache as it is (nothing was applied since), which refreshes the landmarks the
     // next fallback uses; anything else is refused.
-    if (tracker_ && downlink_.Absorb(localization::FromMessage(m))) {
+    // Only answers to requests of this process (a restarted pose solver gets the newest sample
+    // of its predecessor, latched on the topic).
+    if (tracker_ && m.request_id <= last_request_sent_ && downlink_.Absorb(localization::FromMessage(m))) {
       ++late_updates_applied_;
       last_map_version_ = m.map_version;
       degraded_ = false;

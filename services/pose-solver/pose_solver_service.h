@@ -101,7 +101,8 @@ class PoseSolverService : public service::Node {
   uint64_t localized_ = 0;
   uint64_t abandoned_ = 0;
   uint64_t answered_from_cache_ = 0;  // requests that timed out, solved on the cache's landmarks
-  uint64_t late_updates_applied_ = 0;  // answers that came after their frame, applied to the cache
+  uint64_t late_updates_applied_ = 0;
+  uint64_t last_request_sent_ = 0;  // the newest request id this process sent  // answers that came after their frame, applied to the cache
   bool degraded_ = false;              // the last request timed out and was solved on the cache
   uint64_t selections_ = 0;
   uint64_t downlink_payload_bytes_ = 0;

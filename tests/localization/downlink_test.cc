@@ -178,6 +178,13 @@ TEST(Downlink, ARestartedVehicleOrSelectorStartsFromAnEmptyCache) {
   EXPECT_EQ(s.update.base_request_id, 0u);
   EXPECT_EQ(link.encoder.stats().resets, 1u);
   ExpectHolds(m, link.receiver.Receive(s), kept);
+  // A tracker made anew (request ids from 1 again) beside a kept cache: the cache cannot be
+  // named by a request older than its updates, and starts again empty.
+  SelectionRequest restarted;
+  restarted.request_id = 1;
+  link.receiver.Prepare(&restarted);
+  EXPECT_EQ(restarted.cache_request_id, 0u);
+  EXPECT_EQ(link.receiver.cache().size(), 0u);
 }
 
 TEST(Downlink, AMapVersionChangeInvalidatesExactlyWhatChanged) {

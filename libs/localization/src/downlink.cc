@@ -388,7 +388,10 @@ std::vector<uint32_t> DownlinkEncoder::Encode(const map::Map& map, uint64_t requ
 
 // ---- DownlinkReceiver ----
 
-void DownlinkReceiver::Prepare(SelectionRequest* request) const {
+void DownlinkReceiver::Prepare(SelectionRequest* request) {
+  // A cache from requests this vehicle's ids have not reached (the tracker was made anew while the
+  // cache was kept) cannot be named: start again empty.
+  if (cache_.request_id() >= request->request_id) cache_.Clear();
   request->cache_request_id = cache_.request_id();
   request->downlink_budget = budget_;
 }

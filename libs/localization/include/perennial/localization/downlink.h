@@ -198,8 +198,9 @@ class DownlinkReceiver {
   // `budget_bytes_per_s`: the vehicle's downlink budget, sent with every request (0: none).
   explicit DownlinkReceiver(uint32_t budget_bytes_per_s = 0) : budget_(budget_bytes_per_s) {}
 
-  // Sets the request's cache_request_id and downlink_budget.
-  void Prepare(SelectionRequest* request) const;
+  // Sets the request's cache_request_id and downlink_budget (clears a cache made of updates of
+  // requests at or after this one's id, which a request cannot name).
+  void Prepare(SelectionRequest* request);
   // The answer to the open request with S_k from the cache (landmarks, ascending ids). A failed
   // selection passes through. An update the cache cannot apply clears the cache (the next
   // request asks from an empty one) and becomes a failed selection that says why.
