@@ -48,6 +48,8 @@ void RunIngest(const IngestArgs& a) {
     options.summarization.solver = summarization::ParseSolver(a.solver);
     options.summarization.time_limit_s = a.time_limit_s;
   }
+  // A run after one that died finishes its work and applies nothing twice (ingest.h).
+  options.commit_id = ingest::SortieCommitId(a.sortie, a.frames);
   std::string why;
   if (!options.Check(&why)) throw InputError(why);
   const ingest::IngestResult result = ingest::IngestFile(a.map, a.sortie, options);
@@ -64,7 +66,8 @@ void RegisterIngestCommands(CLI::App& app) {
       "Add a returned sortie to a map: localize it offline with all candidates, add it as an observation "
       "session when the map covers it (translation RMS <= --threshold) or as a rich session with new landmarks "
       "otherwise, then summarize to --budget after a rich session. A missing map is created from the sortie's "
-      "ground truth. Prints the outcome as JSON");
+      "ground truth. Resumable: run again after a crash, it does what is left, and a sortie the map holds already is "
+      "not added twice. Prints the outcome as JSON");
   cmd->add_option("--map", a->map, "map store file (SQLite); created when missing")->required();
   cmd->add_option("--sortie", a->sortie, "recording (MCAP) with /rig and /features or camera images")->required();
   cmd->add_option("--threshold", a->threshold_m, "coverage threshold on the translation RMS (m)")->capture_default_str();

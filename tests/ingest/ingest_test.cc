@@ -199,6 +199,75 @@ TEST_F(QuickScenario, StepsThatAnotherWriterMadeStaleArePreparedAgain) {
   EXPECT_EQ(m.sessions().size(), 4u);  // midday, the night and the other writer's two
 }
 
+void ExpectSameMap(const fs::path& got, const fs::path& want, const std::string& what) {
+  const std::string difference = map::FirstDifference(map::ReadStoredContent(got), map::ReadStoredContent(want));
+  EXPECT_TRUE(difference.empty()) << what << ": " << difference;
+}
+
+// An ingest under a commit id that died after committing its session (here: the same ingest
+// without the budget, which stops there) is finished by the next run: it finds its session
+// committed, only summarizes, and the map ends as an uninterrupted ingest leaves it; a third run
+// finds both steps committed and writes nothing. Without the id the same ingest adds the night
+// again: the id is what keeps it out.
+TEST_F(QuickScenario, AnIngestRunAgainDoesWhatIsLeftAndNothingTwice) {
+  const fs::path resumed = SmallMap("resumed.db");
+  const fs::path straight = *dir_ / "straight.db";
+  fs::copy_file(resumed, straight);
+  const size_t landmarks = map::MapStore::Open(straight, map::OpenMode::kReadOnly).Load().landmarks().size();
+  const fs::path night = Sorties().back();
+  IngestOptions o = Options(landmarks);
+  o.update.frames = io::ParseFrameSlice("0:40");
+  o.commit_id = SortieCommitId(night, "0:40");
+  const IngestResult uninterrupted = IngestFile(straight, night, o);
+  ASSERT_EQ(uninterrupted.update.decision.kind, mapping::UpdateKind::kRich);
+  ASSERT_TRUE(uninterrupted.summary.has_value() && uninterrupted.summary->applied)
+      << "the night should add landmarks that the budget removes again";
+  EXPECT_FALSE(uninterrupted.session_resumed);
+  EXPECT_FALSE(uninterrupted.summary_resumed);
+
+  IngestOptions died = o;
+  died.budget.reset();
+  const IngestResult session_only = IngestFile(resumed, night, died);
+  ASSERT_EQ(session_only.update.version, uninterrupted.update.version);
+
+  const IngestResult finished = IngestFile(resumed, night, o);
+  EXPECT_TRUE(finished.session_resumed);
+  EXPECT_FALSE(finished.summary_resumed);
+  EXPECT_EQ(finished.update.decision.kind, mapping::UpdateKind::kRich);
+  EXPECT_EQ(finished.update.version, uninterrupted.update.version);
+  ASSERT_TRUE(finished.summary.has_value());
+  EXPECT_EQ(finished.version, uninterrupted.version);
+  EXPECT_EQ(finished.landmarks_total, landmarks);
+  ExpectSameMap(resumed, straight, "the ingest finished by a second run");
+
+  const IngestResult again = IngestFile(resumed, night, o);
+  EXPECT_TRUE(again.session_resumed);
+  EXPECT_TRUE(again.summary_resumed);
+  EXPECT_FALSE(again.summary.has_value());
+  EXPECT_EQ(again.version, uninterrupted.version);
+  EXPECT_EQ(again.landmarks_total, landmarks);
+  ExpectSameMap(resumed, straight, "a third run of a finished ingest");
+
+  IngestOptions anonymous = o;
+  anonymous.commit_id.clear();
+  const IngestResult twice = IngestFile(resumed, night, anonymous);
+  EXPECT_FALSE(twice.session_resumed);
+  EXPECT_EQ(twice.update.version, uninterrupted.version + 1);
+}
+
+// The commit id names the content and the frames, not the file's name.
+TEST_F(QuickScenario, TheSortieCommitIdNamesTheContentAndTheFrames) {
+  const fs::path night = Sorties().back();
+  const fs::path copy = *dir_ / "renamed.mcap";
+  fs::copy_file(night, copy, fs::copy_options::overwrite_existing);
+  EXPECT_EQ(SortieCommitId(copy), SortieCommitId(night));
+  EXPECT_NE(SortieCommitId(night, "0:40"), SortieCommitId(night));
+  EXPECT_NE(SortieCommitId(Sorties().front()), SortieCommitId(night));
+  EXPECT_EQ(SortieCommitId(night).rfind("ingest/" + std::to_string(fs::file_size(night)) + "-", 0), 0u)
+      << SortieCommitId(night);
+  EXPECT_THROW(SortieCommitId(*dir_ / "missing.mcap"), NotFoundError);
+}
+
 TEST_F(QuickScenario, AMapThatKeepsMovingIsAnError) {
   const fs::path path = SmallMap("moving.db");
   map::MapStore store = map::MapStore::Open(path, map::OpenMode::kOpenExisting);

@@ -68,79 +68,14 @@ std::string ReadText(const fs::path& p) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
-// What a map holds, as read back through the store: its version, the history of versions (number
-// and description; the commit time differs between runs) and every record.
-struct Content {
-  map::MapVersion version = 0;
-  std::vector<std::string> versions;
-  map::MapData data;
-};
+using Content = map::StoredContent;
 
-Content Read(const fs::path& path) {
-  const map::MapStore store = map::MapStore::Open(path, map::OpenMode::kReadOnly);
-  Content c;
-  c.version = store.version();
-  for (const map::VersionRecord& v : store.Versions()) {
-    c.versions.push_back(std::to_string(v.version) + ": " + v.description);
-  }
-  c.data = store.Load().data();  // Load runs CheckInvariants
-  return c;
-}
-
-// The first record of `got` that differs from `want`'s (by position), described by both ids.
-template <typename Records, typename Id>
-std::string FirstDifference(const Records& got, const Records& want, Id id) {
-  std::ostringstream out;
-  out << got.size() << " records, expected " << want.size();
-  for (size_t i = 0; i < std::min(got.size(), want.size()); ++i) {
-    if (!(got[i] == want[i])) {
-      out << "; record " << i << " is " << id(got[i]) << ", expected " << id(want[i]);
-      return out.str();
-    }
-  }
-  if (got.size() != want.size()) {
-    out << "; the first " << std::min(got.size(), want.size()) << " are equal";
-  }
-  return out.str();
-}
+Content Read(const fs::path& path) { return map::ReadStoredContent(path); }
 
 // Every table of `got` equals `want`'s, record by record; `what` names the expectation.
 void ExpectSameContent(const Content& got, const Content& want, const std::string& what) {
-  EXPECT_EQ(got.version, want.version) << what;
-  EXPECT_EQ(got.versions, want.versions) << what << ": the version history differs";
-  const auto session = [](const map::Session& s) {
-    return "session " + std::to_string(s.id.value()) + " '" + s.name + "'";
-  };
-  const auto vertex = [](const map::Vertex& v) {
-    return "vertex " + std::to_string(v.id.value()) + " of session " +
-           std::to_string(v.session.value());
-  };
-  const auto landmark = [](const map::Landmark& l) {
-    return "landmark " + std::to_string(l.id.value()) + " (" +
-           std::to_string(l.observation_count) + " observations)";
-  };
-  const auto observation = [](const map::Observation& o) {
-    return "observation of landmark " + std::to_string(o.landmark.value()) + " from vertex " +
-           std::to_string(o.vertex.value());
-  };
-  const auto mark = [](const map::ObservationMark& m) {
-    return "mark of landmark " + std::to_string(m.landmark.value()) + " by session " +
-           std::to_string(m.session.value());
-  };
-  EXPECT_TRUE(got.data.sessions == want.data.sessions)
-      << what << ": sessions differ: "
-      << FirstDifference(got.data.sessions, want.data.sessions, session);
-  EXPECT_TRUE(got.data.vertices == want.data.vertices)
-      << what << ": vertices differ: "
-      << FirstDifference(got.data.vertices, want.data.vertices, vertex);
-  EXPECT_TRUE(got.data.landmarks == want.data.landmarks)
-      << what << ": landmarks differ: "
-      << FirstDifference(got.data.landmarks, want.data.landmarks, landmark);
-  EXPECT_TRUE(got.data.observations == want.data.observations)
-      << what << ": observations differ: "
-      << FirstDifference(got.data.observations, want.data.observations, observation);
-  EXPECT_TRUE(got.data.marks == want.data.marks)
-      << what << ": marks differ: " << FirstDifference(got.data.marks, want.data.marks, mark);
+  const std::string difference = map::FirstDifference(got, want);
+  EXPECT_TRUE(difference.empty()) << what << ": " << difference;
 }
 
 uint32_t BigEndian32(const unsigned char* p) {
@@ -259,11 +194,7 @@ TEST(IngestKill, AKilledIngestLeavesThePreviousOrTheNextVersionIntact) {
     SCOPED_TRACE("the ingest killed " + run.name);
     EXPECT_TRUE(run.killed) << "the ingest finished (" << Ended(run.status)
                             << ") before its kill was due: " << ReadText(dir / (run.name + ".log"));
-    {
-      const map::MapStore store = map::MapStore::Open(run.map, map::OpenMode::kReadOnly);
-      store.CheckIntegrity();
-    }
-    const Content after = Read(run.map);  // runs CheckInvariants
+    const Content after = Read(run.map);  // SQLite's integrity check and the map's invariants
     ASSERT_TRUE(after.version == previous.version || after.version == next.version)
         << previous.version << " -> " << after.version;
     std::cerr << "ingest killed " << run.name << ": the map is at version " << after.version
@@ -288,10 +219,15 @@ TEST(IngestKill, AKilledIngestLeavesThePreviousOrTheNextVersionIntact) {
                                     ShellQuote(night.string());
   const auto again = RunCommand(again_command);
   EXPECT_EQ(again.exit_code, 0) << again.err;
-  if (was_previous) {
-    ExpectSameContent(Read(map), next, "the ingest repeated on the previous version");
-  } else {
-    EXPECT_EQ(Read(map).version, next.version + 1);
+  // Either way the map ends as the uninterrupted ingest left it: on the previous version the
+  // session is made again, on the next one the ingest finds it committed under the sortie's id
+  // and adds nothing (a sortie is ingested once, however often the command runs).
+  ExpectSameContent(Read(map), next,
+                    was_previous ? "the ingest repeated on the previous version"
+                                 : "the ingest repeated on the next version");
+  if (again.exit_code == 0) {
+    EXPECT_EQ(testing::CommandJson(again, "ingest again")["resumed"]["session"].get<bool>(), !was_previous)
+        << "the repeated ingest says whether it found its session committed: " << again.out;
   }
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }

@@ -513,6 +513,32 @@ TEST_F(Simulated, ACorruptSortieLeavesTheMapUnchanged) {
   EXPECT_THROW(UpdateMapFile(fresh, corrupt, QuietOptions()), Error);
   EXPECT_THROW(UpdateMapFile(fresh, truncated, QuietOptions()), InputError);
   EXPECT_FALSE(fs::exists(fresh));
+  EXPECT_FALSE(fs::exists(fresh.string() + ".creating"));
+}
+
+// A new map is made aside and renamed into place once its first session is committed, so a map
+// file that exists is always whole (bench/chaos kills the ingest during the creation too); what
+// a killed creation left aside is cleared by the next.
+TEST_F(Simulated, ANewMapAppearsWholeAndWhatAKilledCreationLeftIsCleared) {
+  const fs::path path = *dir_ / "created.db";
+  const fs::path creating = path.string() + ".creating";
+  {
+    std::ofstream junk(creating);
+    junk << "the first page of a map whose creation was killed";
+  }
+  std::ofstream(creating.string() + "-wal") << "and its log";
+  UpdateOptions options = QuietOptions();
+  options.frames = io::ParseFrameSlice("0:20");
+  bool aside = false;
+  options.progress = [&](std::string_view phase, uint64_t, uint64_t) {
+    if (phase == "commit session" && !fs::exists(path) && fs::exists(creating)) aside = true;
+  };
+  const UpdateResult r = UpdateMapFile(path, Sortie("sortie_00"), options);
+  EXPECT_TRUE(aside) << "the first session should be committed into " << creating << " before " << path << " exists";
+  EXPECT_EQ(r.version, 1);
+  EXPECT_FALSE(fs::exists(creating));
+  EXPECT_FALSE(fs::exists(creating.string() + "-wal"));
+  EXPECT_EQ(map::MapStore::Open(path, map::OpenMode::kReadOnly).version(), 1);
 }
 
 TEST_F(Simulated, AFirstSortieWithoutGroundTruthIsRefused) {

@@ -1,6 +1,12 @@
 #include "perennial/ingest/ingest.h"
 
 #include <cmath>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <optional>
+#include <vector>
 
 #include "perennial/common/error.h"
 
@@ -14,13 +20,50 @@ void RequireValid(const IngestOptions& options) {
   if (!options.Check(&why)) throw InputError("ingest options: " + why);
 }
 
+std::string SummaryCommitId(const IngestOptions& options) {
+  return options.commit_id.empty() ? std::string() : options.commit_id + "/summary";
+}
+
+size_t LandmarksOf(const map::MapStore& store) {
+  map::LoadOptions load;
+  load.check_invariants = false;
+  return store.Load(load).landmarks().size();
+}
+
+// The update under options.commit_id, or the one an earlier run committed under it.
+mapping::UpdateOptions UpdateOf(const IngestOptions& options) {
+  mapping::UpdateOptions update = options.update;
+  update.commit_id = options.commit_id;
+  return update;
+}
+
+bool Resume(const map::MapStore& store, const IngestOptions& options, IngestResult* result) {
+  const std::optional<mapping::AppliedUpdate> applied = mapping::FindAppliedUpdate(store, options.commit_id);
+  if (!applied) return false;
+  result->session_resumed = true;
+  result->update.committed = true;
+  result->update.decision.kind = applied->kind;
+  result->update.decision.reason = "committed by an earlier ingest of this sortie (" + options.commit_id + ")";
+  result->update.version = applied->version;
+  result->update.base_version = applied->version - 1;
+  result->update_attempts = 0;
+  return true;
+}
+
 // The summarization after the update, and the figures of the map it leaves.
 void Finish(map::MapStore& store, const IngestOptions& options, IngestResult* result) {
   result->version = result->update.version;
-  result->landmarks_total = result->update.landmarks_total;
+  result->landmarks_total = result->session_resumed ? LandmarksOf(store) : result->update.landmarks_total;
   if (!NeedsSummary(result->update, options)) return;
+  if (const std::optional<map::MapVersion> made = store.AppliedCommit(SummaryCommitId(options))) {
+    result->summary_resumed = true;
+    result->version = *made;
+    result->landmarks_total = LandmarksOf(store);
+    return;
+  }
   summarization::StoreSummaryOptions store_options;
   store_options.max_attempts = options.max_attempts;
+  store_options.commit_id = SummaryCommitId(options);
   result->summary = summarization::SummarizeStore(store, options.Summarization(), store_options);
   result->version = result->summary->version;
   result->landmarks_total = result->summary->result.kept.size();
@@ -55,8 +98,13 @@ bool NeedsSummary(const mapping::UpdateResult& update, const IngestOptions& opti
 IngestResult Ingest(map::MapStore& store, const std::filesystem::path& sortie, const IngestOptions& options) {
   RequireValid(options);
   IngestResult result;
+  if (Resume(store, options, &result)) {
+    Finish(store, options, &result);
+    return result;
+  }
+  const mapping::UpdateOptions update = UpdateOf(options);
   for (result.update_attempts = 1;; ++result.update_attempts) {
-    result.update = mapping::UpdateMap(store, sortie, options.update);
+    result.update = mapping::UpdateMap(store, sortie, update);
     if (!result.update.stale) break;
     if (result.update_attempts >= options.max_attempts) {
       throw Error(sortie.string() + ": the map moved on before each of " + std::to_string(result.update_attempts) +
@@ -75,15 +123,41 @@ IngestResult IngestFile(const std::filesystem::path& map, const std::filesystem:
     return Ingest(store, sortie, options);
   }
   IngestResult result;
-  result.update = mapping::UpdateMapFile(map, sortie, options.update);
+  result.update = mapping::UpdateMapFile(map, sortie, UpdateOf(options));
   map::MapStore store = map::MapStore::Open(map, map::OpenMode::kOpenExisting);
   Finish(store, options, &result);
   return result;
 }
 
 nlohmann::json IngestJson(const IngestResult& result, std::string_view map) {
-  return IngestJson(result.update, result.summary ? summarization::SummaryJson(*result.summary) : nlohmann::json(),
-                    result.version, result.landmarks_total, map);
+  nlohmann::json j = IngestJson(result.update,
+                                result.summary ? summarization::SummaryJson(*result.summary) : nlohmann::json(),
+                                result.version, result.landmarks_total, map);
+  j["resumed"] = {{"session", result.session_resumed}, {"summarization", result.summary_resumed}};
+  return j;
+}
+
+std::string SortieCommitId(const std::filesystem::path& sortie, std::string_view frames) {
+  std::ifstream in(sortie, std::ios::binary);
+  if (!in) throw NotFoundError("cannot open " + sortie.string() + ": " + std::strerror(errno));
+  // FNV-1a, 64 bits: an identity of the content for the commit ids, not a defence against
+  // anyone (a vehicle's uploads are authenticated by the mesh, not by this).
+  uint64_t hash = 0xcbf29ce484222325ull;
+  uint64_t bytes = 0;
+  std::vector<char> buffer(1 << 20);
+  while (in) {
+    in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+    const std::streamsize n = in.gcount();
+    for (std::streamsize i = 0; i < n; ++i) {
+      hash ^= static_cast<unsigned char>(buffer[static_cast<size_t>(i)]);
+      hash *= 0x100000001b3ull;
+    }
+    bytes += static_cast<uint64_t>(n);
+  }
+  if (in.bad()) throw InputError("sortie " + sortie.string() + ": read error after " + std::to_string(bytes) + " bytes");
+  char hex[17];
+  std::snprintf(hex, sizeof(hex), "%016llx", static_cast<unsigned long long>(hash));
+  return "ingest/" + std::to_string(bytes) + "-" + hex + (frames.empty() ? "" : "/frames=" + std::string(frames));
 }
 
 nlohmann::json IngestJson(const mapping::UpdateResult& u, const nlohmann::json& summary_report, map::MapVersion version,

@@ -160,15 +160,22 @@ CommitOutcome AlreadyApplied(const CommitAlreadyAppliedError& e) {
 
 namespace internal {
 
+std::optional<MapVersion> FindCommitId(Db* db, const std::string& commit_id) {
+  if (commit_id.empty()) return std::nullopt;
+  Statement s(db, "SELECT value FROM meta WHERE key = ?");
+  const std::string key = "applied_commit:" + commit_id;
+  s.Bind(1, std::string_view(key));
+  if (!s.Step()) return std::nullopt;
+  return s.Int(0);
+}
+
 void RecordCommitId(Db* db, const std::string& commit_id, MapVersion stored_version) {
   if (commit_id.empty()) return;
-  const std::string key = "applied_commit:" + commit_id;
-  {
-    Statement s(db, "SELECT value FROM meta WHERE key = ?");
-    s.Bind(1, std::string_view(key));
-    if (s.Step()) throw CommitAlreadyAppliedError(commit_id, s.Int(0));
+  if (const std::optional<MapVersion> made = FindCommitId(db, commit_id)) {
+    throw CommitAlreadyAppliedError(commit_id, *made);
   }
   if (sqlite3_get_autocommit(db->handle()) != 0) return;  // no transaction: nothing is written
+  const std::string key = "applied_commit:" + commit_id;
   Statement s(db, "INSERT INTO meta (key, value) VALUES (?, ?)");
   s.Bind(1, std::string_view(key));
   s.Bind(2, stored_version + 1);

@@ -343,6 +343,10 @@ std::vector<VersionRecord> MapStore::Versions() const {
   return out;
 }
 
+std::optional<MapVersion> MapStore::AppliedCommit(const std::string& commit_id) const {
+  return internal::FindCommitId(impl_->db.get(), commit_id);
+}
+
 namespace {
 
 // Before a mutation computes anything. A map opened for writing can still be read-only: SQLite
@@ -904,6 +908,34 @@ void MapStore::CheckIntegrity() const {
   if (first != "ok") {
     throw InputError("map file " + impl_->path.string() + " is corrupt: " + first);
   }
+}
+
+StoredContent ReadStoredContent(const std::filesystem::path& path) {
+  const MapStore store = MapStore::Open(path, OpenMode::kReadOnly);
+  store.CheckIntegrity();
+  StoredContent c;
+  c.version = store.version();
+  for (const VersionRecord& v : store.Versions()) {
+    c.versions.push_back(std::to_string(v.version) + ": " + v.description);
+  }
+  c.data = store.Load().data();  // Load runs CheckInvariants
+  return c;
+}
+
+std::string FirstDifference(const StoredContent& got, const StoredContent& want) {
+  if (got.version != want.version) {
+    return "version " + std::to_string(got.version) + ", expected " + std::to_string(want.version);
+  }
+  if (got.versions != want.versions) {
+    for (size_t i = 0; i < std::min(got.versions.size(), want.versions.size()); ++i) {
+      if (got.versions[i] != want.versions[i]) {
+        return "the version history differs: '" + got.versions[i] + "', expected '" + want.versions[i] + "'";
+      }
+    }
+    return "the version history has " + std::to_string(got.versions.size()) + " versions, expected " +
+           std::to_string(want.versions.size());
+  }
+  return FirstDifference(got.data, want.data);
 }
 
 }  // namespace perennial::map

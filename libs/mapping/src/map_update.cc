@@ -364,8 +364,22 @@ PreparedUpdate PrepareUpdate(const map::Map& snapshot, const std::filesystem::pa
   p.snapshot_landmarks = snapshot.landmarks().size();
   p.result.base_version = snapshot.version();
   if (const auto* rich = std::get_if<map::RichSessionInput>(&p.commit.change)) CountRichSession(*rich, &p.result);
+  if (!options.commit_id.empty()) {
+    p.commit_id = options.commit_id + "/" + std::string(UpdateKindName(p.result.decision.kind));
+  }
   p.result.seconds = Seconds(start);
   return p;
+}
+
+std::optional<AppliedUpdate> FindAppliedUpdate(const map::MapStore& store, const std::string& commit_id) {
+  if (commit_id.empty()) return std::nullopt;
+  for (UpdateKind kind : {UpdateKind::kFirst, UpdateKind::kRich, UpdateKind::kObservation}) {
+    if (const std::optional<map::MapVersion> version =
+            store.AppliedCommit(commit_id + "/" + std::string(UpdateKindName(kind)))) {
+      return AppliedUpdate{kind, *version};
+    }
+  }
+  return std::nullopt;
 }
 
 UpdateResult CompleteUpdate(PreparedUpdate prepared, const map::CommitOutcome& outcome, size_t landmarks_total) {
@@ -389,6 +403,7 @@ UpdateResult CommitUpdate(map::MapStore& store, PreparedUpdate prepared, const P
   ReportProgress(progress, "commit session", 0, 0);
   map::WriteOptions write;
   write.progress = [&progress](const map::WriteProgress& w) { ReportProgress(progress, "commit session", w.done, 0); };
+  write.commit_id = prepared.commit_id;
   const map::CommitOutcome outcome = map::ApplyCommit(store, prepared.commit, write);
   // A session adds landmarks and removes none, so on top of its own snapshot the count is known;
   // on a map that moved on (an observation session commutes) only the store knows it.
@@ -423,16 +438,28 @@ UpdateResult UpdateMapFile(const std::filesystem::path& map_path, const std::fil
   }
   const auto start = Clock::now();
   PreparedUpdate prepared = PrepareUpdate(map::Map(), sortie, options);
+  // Made aside and renamed into place: a map file that exists is a whole map at version >= 1.
+  const std::filesystem::path creating = map_path.string() + ".creating";
+  const auto remove_creating = [&creating] {
+    std::error_code ignored;
+    for (const char* suffix : {"", "-wal", "-shm", "-journal"}) {
+      std::filesystem::remove(creating.string() + suffix, ignored);
+    }
+  };
+  remove_creating();  // what a killed creation left
   UpdateResult result;
   try {
-    map::MapStore store = map::MapStore::Open(map_path, map::OpenMode::kCreate);
-    result = CommitUpdate(store, std::move(prepared), options.progress);
+    {
+      map::MapStore store = map::MapStore::Open(creating, map::OpenMode::kCreate);
+      result = CommitUpdate(store, std::move(prepared), options.progress);
+    }  // closed: the log is checkpointed into the file and removed
+    if (std::filesystem::exists(map_path)) {
+      throw InputError("map " + map_path.string() + " was created by another writer while this one built its first session");
+    }
+    std::filesystem::rename(creating, map_path);
   } catch (...) {
     // The new file holds nothing useful: leave no half-made map behind.
-    std::error_code ignored;
-    for (const char* suffix : {"", "-wal", "-shm"}) {
-      std::filesystem::remove(map_path.string() + suffix, ignored);
-    }
+    remove_creating();
     throw;
   }
   result.seconds = Seconds(start);

@@ -243,6 +243,7 @@ StoreSummary SummarizeStore(map::MapStore& store, const SummarizerOptions& optio
     write.progress = [&](const map::WriteProgress& w) {
       if (std::string_view(w.phase) == "remove") ReportProgress(options.progress, "remove landmarks", w.done, total);
     };
+    write.commit_id = store_options.commit_id;
     const map::CommitOutcome outcome = map::ApplyCommit(store, RemovalCommit(summary.result), write);
     if (outcome.applied) {
       ReportProgress(options.progress, "remove landmarks", total, total);

@@ -6,6 +6,13 @@
 // it and the removal's commit (summarization::SummarizeStore, likewise prepared again when
 // stale). Each commit is one transaction and one new map version, so an ingest that fails
 // midway leaves the map at a version it went through.
+//
+// Resumable: with a commit id (IngestOptions::commit_id; `perennial ingest` takes the sortie's
+// SortieCommitId), the session and the removal are committed under ids derived from it, and an
+// ingest run again after one that died (a kill, a crash, a full disk) does what is left: nothing
+// when both are in the map, the summarization alone when the session is. So a sortie is ingested
+// once into a map however often the command runs, and the map ends as an uninterrupted ingest
+// leaves it.
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -32,6 +39,10 @@ struct IngestOptions {
   // How often a step that another writer's commit made stale (a rich session, a removal) is
   // prepared again, >= 1 attempts in all.
   int max_attempts = 3;
+  // When not empty, the commits are made under "<commit_id>/<kind>" (the session,
+  // mapping::UpdateOptions::commit_id) and "<commit_id>/summary" (the removal), and the steps the
+  // map holds committed under them already are not done again (see above).
+  std::string commit_id;
 
   // The options the summarization runs with.
   summarization::SummarizerOptions Summarization() const;
@@ -45,7 +56,18 @@ struct IngestResult {
   std::optional<summarization::StoreSummary> summary;
   map::MapVersion version = 0;  // the map's version after the ingest
   size_t landmarks_total = 0;   // its landmarks then
+  // The session was committed by an earlier run under options.commit_id: `update` holds only
+  // committed, decision.kind and version (the figures of its preparation went with that run).
+  bool session_resumed = false;
+  // Likewise the removal: `summary` is empty and `version` is the one the removal made.
+  bool summary_resumed = false;
 };
+
+// The commit id of an ingest of the sortie file at `sortie`, or of the frames `frames` of it (a
+// START:END[:STEP] slice as given, io::ParseFrameSlice; empty: all): "ingest/<bytes>-<FNV-1a 64
+// of its content, hex>[/frames=<frames>]", the same for a copy of the file under another name.
+// Throws NotFoundError when the file cannot be opened, InputError when it cannot be read.
+std::string SortieCommitId(const std::filesystem::path& sortie, std::string_view frames = {});
 
 // Whether an update is followed by a summarization under `options`: a committed rich or first
 // session and a budget.

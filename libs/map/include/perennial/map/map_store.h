@@ -215,6 +215,10 @@ class MapStore {
   bool read_only() const;
   MapVersion version() const;
   std::vector<VersionRecord> Versions() const;
+  // The version that the commit recorded under `commit_id` (WriteOptions::commit_id) made, or
+  // nothing when no mutation under that id was committed: how a writer that died learns, on its
+  // next run, which of its commits the map holds.
+  std::optional<MapVersion> AppliedCommit(const std::string& commit_id) const;
 
   // Adds a rich session in one transaction; returns the ids the store assigned. Validates the
   // whole input first and throws InputError naming the problem without writing anything: empty
@@ -254,5 +258,23 @@ class MapStore {
   explicit MapStore(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
+
+// What a map file holds, for comparing whole maps (the crash tests, bench/chaos): its version,
+// the history of versions ("<version>: <description>"; the commit times differ between runs) and
+// every record.
+struct StoredContent {
+  MapVersion version = 0;
+  std::vector<std::string> versions;
+  MapData data;
+};
+
+// The content of the map at `path`, opened read-only, after SQLite's integrity check and with the
+// map's invariants checked (Load): throws what Open, CheckIntegrity and Load throw for a map that
+// is not whole.
+StoredContent ReadStoredContent(const std::filesystem::path& path);
+
+// Where `got` first differs from `want` (the version, the history, then FirstDifference of the
+// records), or empty when they are equal.
+std::string FirstDifference(const StoredContent& got, const StoredContent& want);
 
 }  // namespace perennial::map

@@ -120,4 +120,9 @@ struct MapData {
   bool operator==(const MapData&) const = default;
 };
 
+// Where `got` first differs from `want`, table by table in the order above ("landmarks: 8859
+// records, expected 9000; record 12 is landmark 40 (3 observations), expected landmark 41 (2
+// observations)"), or empty when they are equal: for tests and checks that compare whole maps.
+std::string FirstDifference(const MapData& got, const MapData& want);
+
 }  // namespace perennial::map

@@ -28,6 +28,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <limits>
 #include <string>
 
@@ -94,6 +95,11 @@ struct UpdateOptions {
   io::FrameSlice frames;
   // Session name; empty: the sortie file's stem.
   std::string session_name;
+  // When not empty, the session is committed under the id "<commit_id>/<kind>" (UpdateKindName:
+  // first, rich, observation; map::WriteOptions::commit_id), in its own transaction: a writer that
+  // died learns from the map whether, and as what, the session was committed (FindAppliedUpdate),
+  // and the same commit is never applied twice.
+  std::string commit_id;
   // The steps of the update as they run (none when empty): "load <map>" (UpdateMap), "features
   // <sortie>" (sorties with images), "localize <sortie>" (in frames; it replaces
   // localization.progress), "build session <name>", "adjust session <name>", "commit session" (in
@@ -213,7 +219,19 @@ struct PreparedUpdate {
   // map::ObservationSessionInput.
   map::Commit commit;
   size_t snapshot_landmarks = 0;  // landmarks of the snapshot
+  // The id CommitUpdate commits it under (UpdateOptions::commit_id and the kind), or empty.
+  std::string commit_id;
 };
+
+// A session committed under UpdateOptions::commit_id: its kind and the version it made.
+struct AppliedUpdate {
+  UpdateKind kind = UpdateKind::kRich;
+  map::MapVersion version = 0;
+};
+
+// The session that `store` holds committed under `commit_id` (UpdateOptions::commit_id), or
+// nothing (also for an empty id).
+std::optional<AppliedUpdate> FindAppliedUpdate(const map::MapStore& store, const std::string& commit_id);
 
 // Computes the update of `snapshot` with the sortie at `sortie`, without a store: reads it
 // (features extracted when it has images), checks its rig against the map
@@ -247,7 +265,10 @@ UpdateResult CompleteUpdate(PreparedUpdate prepared, const map::CommitOutcome& o
 UpdateResult UpdateMap(map::MapStore& store, const std::filesystem::path& sortie, const UpdateOptions& options = {});
 
 // The same on a map file: an existing one is opened for writing; a missing one is created, with
-// the first session, only once that session is built (no file is left behind on error).
+// the first session, only once that session is built, and atomically: the map is written as
+// "<map>.creating" and renamed into place once its first session is committed, so an error or a
+// process killed at any instant leaves either no map or the whole first version (a leftover
+// "<map>.creating" of a killed run is removed by the next).
 UpdateResult UpdateMapFile(const std::filesystem::path& map, const std::filesystem::path& sortie,
                            const UpdateOptions& options = {});
 

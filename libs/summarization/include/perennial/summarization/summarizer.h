@@ -159,6 +159,9 @@ struct StoreSummaryOptions {
   // How often the map is summarized when another writer's commit makes the removal stale before
   // it is committed (each attempt on the map as it is then), >= 1.
   int max_attempts = 3;
+  // When not empty, the removal is committed under this id (map::WriteOptions::commit_id): a
+  // writer that died learns from the map whether it was (MapStore::AppliedCommit).
+  std::string commit_id;
 
   bool Check(std::string* why) const;
 };
