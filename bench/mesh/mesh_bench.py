@@ -89,6 +89,50 @@ def percentile_block(latency):
     return {k: latency[k] for k in ("p50", "p90", "p99", "max")}
 
 
+def lo_per_iteration(d, prefix, i, frames):
+    c = json.load(open(os.path.join(d, "%s_%d.lo.json" % (prefix, i))))
+    if c["after"]["tx_bytes"] <= c["before"]["tx_bytes"]:
+        sys.exit("mesh_bench: %s_%d.lo.json: no bytes crossed loopback during the play" % (prefix, i))
+    return ((c["after"]["tx_bytes"] - c["before"]["tx_bytes"]) / frames,
+            (c["after"]["tx_packets"] - c["before"]["tx_packets"]) / frames)
+
+
+def security_cost(d, meta, runs, open_latency):
+    """The secured plays against the open ones: p50 latency, and what crossed loopback per
+    iteration (lo's tx counter around each play: every datagram of the run once, frames,
+    requests, selections, poses, odometry, acknowledgements, heartbeats and discovery; in a network
+    namespace of the benchmark's own, nothing else)."""
+    n = meta.get("secured_runs", 0)
+    if n == 0:
+        return None
+    secured = [json.load(open(os.path.join(d, "secured_play_%d.json" % i))) for i in range(1, n + 1)]
+    def side(plays, prefix, count):
+        lo = [lo_per_iteration(d, prefix, i, plays[i - 1]["frames"]) for i in range(1, count + 1)]
+        return {
+            "p50_runs": [p["latency_ms"]["p50"] for p in plays],
+            "p99_runs": [p["latency_ms"]["p99"] for p in plays],
+            "lo_bytes_per_iteration_runs": [b for b, _ in lo],
+            "lo_bytes_per_iteration": statistics.median(b for b, _ in lo),
+            "lo_packets_per_iteration": statistics.median(p for _, p in lo),
+            "downlink_bytes_per_iteration": statistics.median(p["downlink_bytes"] / p["frames"] for p in plays),
+        }
+    o, x = side(runs, "play", len(runs)), side(secured, "secured_play", n)
+    o["p50_ms"] = open_latency["p50"]
+    x["p50_ms"] = statistics.median(x["p50_runs"])
+    return {
+        "what": "the same mesh launched with --security (deploy/security/make-fleet.sh: authenticated, "
+                "access-controlled, discovery, map and downlink encrypted), the same play --step with car-1's "
+                "credentials",
+        "lo_private": meta["lo_private"],
+        "open": o,
+        "secured": x,
+        "ratio_p50": x["p50_ms"] / o["p50_ms"],
+        "ratio_lo_bytes_per_iteration": x["lo_bytes_per_iteration"] / o["lo_bytes_per_iteration"],
+        "same_result_as_open": all(s["localized"] == runs[0]["localized"] and s["rms_gt_m"] == runs[0]["rms_gt_m"]
+                                   for s in secured),
+    }
+
+
 def report(d):
     meta = json.load(open(os.path.join(d, "meta.json")))
     runs, inprocs = [], []
@@ -164,6 +208,9 @@ def report(d):
         "machine": meta["machine"],
         "plot": "none: play's --out records carry no per-frame latency (only the percentiles in latency_ms)",
     }
+    secured = security_cost(d, meta, runs, median_over_runs)
+    if secured is not None:
+        result["security"] = secured
     json.dump(result, open(os.path.join(d, "mesh_bench.json"), "w"), indent=1)
 
     def row(name, value):
@@ -191,6 +238,19 @@ def report(d):
     row("floor: RTT(frame)/2 + RTT(selection)/2 + RTT(64 B), us", "%.1f" % floor_us)
     row("downlink bytes / iteration (payload, wire est.)", "%.0f, %.0f" % (down, wire))
     row("same localization as in process", "yes" if same else "NO")
+    if secured is not None:
+        o, x = secured["open"], secured["secured"]
+        row("secured mesh, latency ms p50 per run", ", ".join("%.3f" % p for p in x["p50_runs"]))
+        row("p50 latency ms: open / secured / ratio", "%.3f / %.3f / %.2f" % (o["p50_ms"], x["p50_ms"],
+                                                                               secured["ratio_p50"]))
+        row("loopback bytes / iteration: open / secured / ratio%s" % ("" if meta["lo_private"] else " (lo shared!)"),
+            "%.0f / %.0f / %.3f" % (o["lo_bytes_per_iteration"], x["lo_bytes_per_iteration"],
+                                    secured["ratio_lo_bytes_per_iteration"]))
+        row("loopback datagrams / iteration: open / secured", "%.1f / %.1f" % (o["lo_packets_per_iteration"],
+                                                                              x["lo_packets_per_iteration"]))
+        row("downlink payload bytes / iteration: open / secured", "%.0f / %.0f" % (o["downlink_bytes_per_iteration"],
+                                                                                  x["downlink_bytes_per_iteration"]))
+        row("secured: same localization as open", "yes" if secured["same_result_as_open"] else "NO")
 
 
 def main():

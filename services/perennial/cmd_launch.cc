@@ -5,11 +5,15 @@
 //   dds: {profile: loopback, domain_id: 0, tag: perennial}   # optional; profile: loopback, vehicle,
 //                                                            # cloud or a Cyclone DDS *.xml file
 //   restart: {initial_backoff_s: 0.5, max_backoff_s: 10, reset_after_s: 30}   # optional
+//   security: {dir: fleet}           # optional: run secured with the credentials of
+//                                    # deploy/security/make-fleet.sh (relative to the launch file)
 //   services:
 //     - name: map-store              # instance name, unique in the file ([A-Za-z0-9._-])
 //       service: map-store           # executable perennial-<service>; default: the name
 //       options: {map: map.db}       # inline options, or
 //       # options_file: x.yaml       # relative to the launch file
+//       # identity: map-store        # secured: whose credentials; default: a cloud service's kind,
+//                                    # a vehicle service's `vehicle` option
 //
 // `--set NAME.KEY=VALUE` (repeatable) sets option KEY of the instance NAME to VALUE (read as YAML,
 // so `--set ingest.budget=9000` gives a number), over the file's options; `--map F` is `--set
@@ -19,6 +23,11 @@
 // TAG [--options FILE]` with PERENNIAL_DDS_TAG=TAG in its environment. Inline options, and options
 // that --map changed, are written to <run-dir>/<name>.yaml; an untouched options_file is passed as
 // it is, so that a service's complaint names the file the user wrote.
+//
+// Secured (`security.dir` or `--security DIR`, which beats it), each child's --dds is
+// <run-dir>/<name>.dds.xml: the profile's XML followed by DIR/identities/<identity>/security.xml
+// (Cyclone reads a comma-separated list of sources, later ones adding to earlier ones), so the
+// profile keeps deciding the network and the folder only adds who the service is.
 //
 // Output: the children's stdout and stderr go, line by line and prefixed "[name] ", to launch's
 // stderr, with launch's own "launch: ..." messages; stdout carries one JSON object per line and
@@ -40,6 +49,7 @@
 #include "commands.h"
 #include "perennial/common/error.h"
 #include "perennial/common/yaml_fields.h"
+#include "perennial/dds/domain.h"
 #include "supervisor.h"
 
 namespace perennial::cli {
@@ -51,6 +61,7 @@ constexpr std::array<std::string_view, 7> kServices = {"camera-frontend", "odome
                                                        "landmark-selector", "map-store", "ingest",
                                                        "summarizer"};
 constexpr std::array<std::string_view, 3> kBuiltInProfiles = {"loopback", "vehicle", "cloud"};
+constexpr std::array<std::string_view, 3> kVehicleServices = {"camera-frontend", "odometry", "pose-solver"};
 constexpr const char* kDefaultTag = "perennial";
 
 struct LaunchArgs {
@@ -58,6 +69,7 @@ struct LaunchArgs {
   std::string map;
   std::vector<std::string> sets;  // NAME.KEY=VALUE
   std::string tag;
+  std::string security;  // a make-fleet.sh folder; beats the file's security.dir
   std::string bin_dir;
   std::string run_dir;
   double stop_timeout_s = launch::StopPolicy{}.timeout_s;
@@ -70,6 +82,7 @@ struct ServiceEntry {
   std::string field;         // "services[2]", for messages
   YAML::Node options;        // a mapping; null when the entry has no options
   std::string options_file;  // absolute; empty unless given
+  std::string identity;      // empty: derived when secured (IdentityOf)
 };
 
 struct LaunchFile {
@@ -77,6 +90,7 @@ struct LaunchFile {
   std::string dds_profile = "loopback";
   int domain_id = 0;
   std::string tag;  // empty: not in the file
+  std::string security_dir;  // absolute; empty: not secured by the file
   launch::RestartPolicy restart;
   std::vector<ServiceEntry> services;
 };
@@ -118,10 +132,14 @@ ServiceEntry ReadService(const YAML::Node& node, size_t index, const fs::path& b
   f.GetString("service", &s.service);
   const YAML::Node* options = f.Find("options");
   f.GetString("options_file", &s.options_file);
+  f.GetString("identity", &s.identity);
   f.Finish();
   if (s.name.empty()) f.Fail(f.Path("name"), "is required (the instance name)");
   if (!IsPlainName(s.name)) {
     f.Fail(f.Path("name"), "= '" + s.name + "' must be 1 to 64 letters, digits, '-', '_' or '.', not starting with '.'");
+  }
+  if (f.Find("identity") != nullptr && !IsPlainName(s.identity)) {
+    f.Fail(f.Path("identity"), "= '" + s.identity + "' must be 1 to 64 letters, digits, '-', '_' or '.'");
   }
   if (s.service.empty()) s.service = s.name;
   if (!Contains(kServices, s.service)) {
@@ -170,6 +188,12 @@ LaunchFile ReadLaunchFile(const fs::path& path) {
                                     JoinNames(kBuiltInProfiles) + ") nor a Cyclone DDS file (*.xml)");
     }
   });
+  YamlSection(top, "security", nullptr, [&](YamlFields& f) {
+    f.GetString("dir", &lf.security_dir);
+    f.Finish();  // a misspelt key is the likelier mistake than a missing dir: name it first
+    if (lf.security_dir.empty()) f.Fail(f.Path("dir"), "is required (a folder made by deploy/security/make-fleet.sh)");
+    lf.security_dir = fs::absolute(base / lf.security_dir).lexically_normal().string();
+  });
   YamlSection(top, "restart", nullptr, [&](YamlFields& f) {
     f.GetNumber("initial_backoff_s", 0.0, 1e9, &lf.restart.initial_backoff_s);
     f.GetNumber("max_backoff_s", 0.0, 1e9, &lf.restart.max_backoff_s);
@@ -195,9 +219,11 @@ LaunchFile ReadLaunchFile(const fs::path& path) {
   return lf;
 }
 
-// What launch will run: one child per service, and the options files it writes for them.
+// What launch will run: one child per service, and the options (and DDS) files it writes for them.
 struct Plan {
   std::string tag;
+  std::string security_dir;                                 // empty: open
+  std::vector<std::pair<std::string, std::string>> identities;  // name, identity (secured)
   std::vector<launch::ChildSpec> children;
   std::vector<std::pair<fs::path, std::string>> files;  // path, YAML text
 };
@@ -253,9 +279,51 @@ OptionOverride ParseSet(const std::string& text, const LaunchFile& lf) {
   return o;
 }
 
+std::string ReadText(const fs::path& path, const std::string& subject) {
+  std::ifstream in(path);
+  if (!in) throw InputError(subject + ": cannot read " + path.string());
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+// Whose credentials a service instance runs with: the file's identity, else a cloud service's
+// kind (one identity per cloud service), else a vehicle service's `vehicle` option (the
+// vehicle's services share its identity, whose grant is its partition).
+std::string IdentityOf(const ServiceEntry& s, const YAML::Node& options, const LaunchFile& lf) {
+  if (!s.identity.empty()) return s.identity;
+  if (!Contains(kVehicleServices, s.service)) return s.service;
+  YAML::Node effective = options;
+  if (!effective.IsMap() && !s.options_file.empty()) effective = LoadYaml(s.options_file, "options " + s.options_file);
+  const YAML::Node vehicle = effective.IsMap() ? effective["vehicle"] : YAML::Node();
+  if (!vehicle || !vehicle.IsScalar() || !IsPlainName(vehicle.Scalar())) {
+    throw InputError("launch file " + lf.path.string() + ": " + s.field + " (" + s.name +
+                     "): secured, it needs an identity: give it identity: or a vehicle option naming its vehicle");
+  }
+  return vehicle.Scalar();
+}
+
+// The configuration a secured child gets: the profile, then the identity's Security element.
+std::string SecuredConfig(const LaunchFile& lf, const fs::path& security_xml) {
+  const std::string profile = lf.dds_profile.ends_with(".xml") ? ReadText(lf.dds_profile, "dds.profile")
+                                                               : std::string(dds::BuiltinConfig(lf.dds_profile));
+  return profile + ",\n" + ReadText(security_xml, "security");
+}
+
 Plan MakePlan(const LaunchArgs& a, const LaunchFile& lf, const fs::path& bin_dir, const fs::path& run_dir) {
   Plan plan;
   plan.tag = ChooseTag(a, lf);
+  plan.security_dir = !a.security.empty() ? fs::absolute(a.security).lexically_normal().string() : lf.security_dir;
+  if (!plan.security_dir.empty() && !fs::is_directory(plan.security_dir)) {
+    throw InputError((a.security.empty() ? "launch file " + a.file + ": security.dir " : std::string("--security ")) +
+                     plan.security_dir + " is not a folder (make it with deploy/security/make-fleet.sh)");
+  }
+  // The grants' domain range (make-fleet.sh): Cyclone's permissions parser refuses ids above 230.
+  if (!plan.security_dir.empty() && lf.domain_id > 230) {
+    throw InputError("launch file " + a.file + ": dds.domain_id " + std::to_string(lf.domain_id) +
+                     " cannot run secured: DDS Security grants cover domains 0 to 230");
+  }
+  std::string missing_identities;
   std::vector<OptionOverride> overrides;
   for (const std::string& text : a.sets) overrides.push_back(ParseSet(text, lf));
   std::string missing;
@@ -284,6 +352,18 @@ Plan MakePlan(const LaunchArgs& a, const LaunchFile& lf, const fs::path& bin_dir
     for (const OptionOverride& o : overrides) {
       if (o.name == s.name) changed()[o.key] = o.value;
     }
+    if (!plan.security_dir.empty()) {
+      const std::string identity = IdentityOf(s, options, lf);
+      const fs::path security_xml = fs::path(plan.security_dir) / "identities" / identity / "security.xml";
+      if (!fs::is_regular_file(security_xml)) {
+        missing_identities += (missing_identities.empty() ? "" : ", ") + identity + " (" + s.name + ")";
+      } else {
+        const fs::path file = run_dir / (s.name + ".dds.xml");
+        plan.files.emplace_back(file, SecuredConfig(lf, security_xml));
+        child.argv[4] = file.string();  // --dds
+      }
+      plan.identities.emplace_back(s.name, identity);
+    }
     if (options.IsMap()) {
       const fs::path file = run_dir / (s.name + ".yaml");
       YAML::Emitter out;
@@ -295,6 +375,11 @@ Plan MakePlan(const LaunchArgs& a, const LaunchFile& lf, const fs::path& bin_dir
       child.argv.insert(child.argv.end(), {"--options", s.options_file});
     }
     plan.children.push_back(std::move(child));
+  }
+  if (!missing_identities.empty()) {
+    throw InputError("security folder " + plan.security_dir + " has no identity " + missing_identities +
+                     " (deploy/security/make-fleet.sh --out " + plan.security_dir +
+                     " makes the cloud identities; with --no-cloud --vehicle ID it adds a vehicle)");
   }
   if (!missing.empty()) {
     throw InputError("launch file " + a.file + ": missing service executables: " + missing +
@@ -346,11 +431,18 @@ nlohmann::json EventJson(const launch::Event& e, int64_t start_ns) {
 nlohmann::json PlanJson(const LaunchFile& lf, const Plan& plan, const launch::StopPolicy& stop) {
   nlohmann::json services = nlohmann::json::array();
   for (const launch::ChildSpec& c : plan.children) services.push_back({{"name", c.name}, {"argv", c.argv}});
+  nlohmann::json security;  // null: open
+  if (!plan.security_dir.empty()) {
+    nlohmann::json identities = nlohmann::json::object();
+    for (const auto& [name, identity] : plan.identities) identities[name] = identity;
+    security = {{"dir", plan.security_dir}, {"identities", identities}};
+  }
   nlohmann::json files = nlohmann::json::object();
   for (const auto& [path, text] : plan.files) files[path.string()] = text;
   return {{"file", lf.path.string()},
           {"tag", plan.tag},
           {"dds", {{"profile", lf.dds_profile}, {"domain_id", lf.domain_id}}},
+          {"security", security},
           {"restart",
            {{"initial_backoff_s", lf.restart.initial_backoff_s},
             {"max_backoff_s", lf.restart.max_backoff_s},
@@ -413,6 +505,9 @@ void RegisterLaunchCommands(CLI::App& app) {
   cmd->add_option("--tag", a->tag,
                   "DDS discovery tag of every service (default: the file's dds.tag, else $PERENNIAL_DDS_TAG, "
                   "else perennial)");
+  cmd->add_option("--security", a->security,
+                  "run secured with the DDS Security credentials in DIR (made by deploy/security/make-fleet.sh): "
+                  "each service with its identity's (default: the file's security.dir)");
   cmd->add_option("--bin-dir", a->bin_dir,
                   "folder of the perennial-<service> executables (default: the folder of this perennial)");
   cmd->add_option("--run-dir", a->run_dir,

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -60,6 +61,11 @@ size_t Count(const std::string& text, const std::string& part) {
   size_t n = 0;
   for (size_t at = text.find(part); at != std::string::npos; at = text.find(part, at + 1)) ++n;
   return n;
+}
+
+std::string ReadText(const fs::path& path) {
+  std::ifstream in(path);
+  return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
 bool Gone(int pid) { return ::kill(pid, 0) != 0 && errno == ESRCH; }
@@ -283,6 +289,58 @@ TEST_F(LaunchCli, TheTagComesFromTheFlagTheFileTheEnvironmentOrIsPerennial) {
   EXPECT_EQ(tag_of(tagged, {"--dry-run", "--tag", "flag-tag"}, "env PERENNIAL_DDS_TAG=env-tag"), "flag-tag");
 }
 
+// Secured, each child's --dds is a configuration launch writes: the file's profile, then the
+// Security element of its identity's folder (a cloud service's kind, a vehicle service's vehicle,
+// or the entry's identity); an identity the folder lacks is refused before anything starts.
+TEST_F(LaunchCli, SecuredEachServiceGetsTheProfileAndItsIdentitysSecurity) {
+  for (const char* id : {"map-store", "car-7", "operator"}) {
+    Write(std::string("fleet/identities/") + id + "/security.xml",
+          std::string("<CycloneDDS><Domain><Security><!-- ") + id + " --></Security></Domain></CycloneDDS>\n");
+  }
+  const fs::path file = Write("secured.yaml", R"(
+dds: {profile: cloud}
+security: {dir: fleet}
+services:
+  - name: map-store
+  - name: pose-solver-7
+    service: pose-solver
+    options: {vehicle: car-7}
+  - name: watcher
+    service: odometry
+    identity: operator
+)");
+  const CommandResult r = Run(file, {"--dry-run"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json plan = json::parse(r.out, nullptr, false);
+  ASSERT_FALSE(plan.is_discarded()) << r.out;
+  EXPECT_EQ(plan.at("security").at("dir"), (dir_ / "fleet").string());
+  EXPECT_EQ(plan.at("security").at("identities"),
+            (json{{"map-store", "map-store"}, {"pose-solver-7", "car-7"}, {"watcher", "operator"}}));
+  const std::string cloud_profile = ReadText(SourceDir() / "deploy" / "cyclonedds" / "cloud.xml");
+  for (const json& s : plan.at("services")) {
+    const std::string name = s.at("name").get<std::string>();
+    const std::vector<std::string> argv = s.at("argv").get<std::vector<std::string>>();
+    ASSERT_EQ(argv.at(3), "--dds");
+    EXPECT_EQ(argv.at(4), (dir_ / "run" / (name + ".dds.xml")).string());
+    const std::string text = plan.at("options_files").value(argv.at(4), "");
+    const std::string identity = plan.at("security").at("identities").at(name).get<std::string>();
+    EXPECT_EQ(text, cloud_profile + ",\n<CycloneDDS><Domain><Security><!-- " + identity +
+                        " --></Security></Domain></CycloneDDS>\n")
+        << name;
+  }
+  // --security beats the file's folder, and names what it lacks.
+  const CommandResult other = Run(file, {"--dry-run", "--security", dir_.string()});
+  EXPECT_EQ(other.exit_code, 1);
+  EXPECT_TRUE(Contains(other.err, "has no identity map-store (map-store), car-7 (pose-solver-7), operator (watcher)"))
+      << other.err;
+  // Open, the same file's services get the profile's name.
+  const CommandResult open = Run(Write("open.yaml", "dds: {profile: cloud}\nservices:\n  - name: map-store\n"),
+                                 {"--dry-run"});
+  ASSERT_EQ(open.exit_code, 0) << open.err;
+  EXPECT_EQ(json::parse(open.out).at("services").at(0).at("argv").at(4), "cloud");
+  EXPECT_TRUE(json::parse(open.out).at("security").is_null());
+}
+
 struct Refusal {
   const char* test_name;
   const char* launch_file;  // STARTED is replaced by the path of a file every started child writes to
@@ -347,7 +405,16 @@ INSTANTIATE_TEST_SUITE_P(
         Refusal{"SetOfAnUnknownInstance", "services:\n  - name: odometry\n    options: {started_file: STARTED}\n",
                 "--set 'ingest.budget=9000': launch file ", {"--set", "ingest.budget=9000"}},
         Refusal{"SetWithoutAKey", "services:\n  - name: odometry\n    options: {started_file: STARTED}\n",
-                "--set 'odometry=3' must be NAME.KEY=VALUE", {"--set", "odometry=3"}}),
+                "--set 'odometry=3' must be NAME.KEY=VALUE", {"--set", "odometry=3"}},
+        Refusal{"UnknownSecurityKey", "security: {folder: fleet}\nservices:\n  - name: map-store\n",
+                "bad.yaml: security.folder is an unknown field"},
+        Refusal{"SecurityFolderAbsent", "security: {dir: nowhere}\nservices:\n  - name: map-store\n",
+                "nowhere is not a folder (make it with deploy/security/make-fleet.sh)"},
+        Refusal{"SecuredVehicleServiceWithoutAVehicle",
+                "services:\n  - name: map-store\n    options: {started_file: STARTED}\n  - name: odometry\n",
+                "services[1] (odometry): secured, it needs an identity", {"--security", "."}},
+        Refusal{"SecuredDomainAbove230", "dds: {domain_id: 231}\nservices:\n  - name: map-store\n",
+                "dds.domain_id 231 cannot run secured", {"--security", "."}}),
     [](const ::testing::TestParamInfo<Refusal>& param) { return std::string(param.param.test_name); });
 
 TEST_F(LaunchCli, TheMeshFilesAreValidAndTheLoopbackMeshRunsAndStops) {
