@@ -20,9 +20,12 @@ void Progress::Update(uint64_t done) {
   done_ = done;
   if (!enabled_ || finished_) return;
   const auto now = std::chrono::steady_clock::now();
-  // Terminals refresh often; logs (CI) get a line every few seconds so they stay readable.
+  // Terminals refresh often; logs (CI) get a line every few seconds so they stay readable. The
+  // first line comes at once: a log shows what runs now, not only what has finished (a hung
+  // step, or what a killed process was doing: bench/chaos reads it).
   const auto period = tty_ ? std::chrono::milliseconds(200) : std::chrono::milliseconds(3000);
-  if (now - last_print_ >= period) {
+  if (!printed_ || now - last_print_ >= period) {
+    printed_ = true;
     last_print_ = now;
     Print(false);
   }

@@ -43,6 +43,7 @@ class Progress {
   uint64_t done_ = 0;
   bool enabled_;
   bool finished_ = false;
+  bool printed_ = false;
   bool tty_;
   std::chrono::steady_clock::time_point start_;
   std::chrono::steady_clock::time_point last_print_;
