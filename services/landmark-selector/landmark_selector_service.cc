@@ -1,5 +1,6 @@
 #include "landmark_selector_service.h"
 
+#include <map>
 #include <sstream>
 
 #include "perennial/common/error.h"
@@ -42,7 +43,8 @@ void LandmarkSelectorService::OnConfigure(YamlFields& f) {
   replica_ = std::make_unique<service::MapReplica>(participant(), name());
   request_topic_.emplace(participant(), dds::topics::kLocalizationRequest);
   selection_topic_.emplace(participant(), dds::topics::kLandmarkSelection);
-  requests_.emplace(participant(), *request_topic_, dds::Partitions{partitions_});
+  requests_.emplace(participant(), *request_topic_, dds::Partitions{partitions_},
+                    dds::KeepLast(request_topic_->qos(), dds::kAnswerReaderDepth));
   Watch(*requests_);
   Watch(replica_->version_reader());
   Watch(replica_->chunk_reader());
@@ -147,7 +149,20 @@ size_t LandmarkSelectorService::OnSpin() {
   } catch (const InputError& e) {
     Reject("map chunk", e.what());
   }
-  n += TakeEach(*requests_, "localization request", [&](const msg::LocalizationRequest& m) { Answer(m); });
+  // The newest request of each vehicle is answered, as the topic's keep-last 1 did before the
+  // reader kept more (qos.h, kAnswerReaderDepth): a selector that fell behind answers the newest
+  // frame, and a superseded request costs no selection and no downlink.
+  std::map<std::string, msg::LocalizationRequest> newest;
+  n += TakeEach(*requests_, "localization request", [&](const msg::LocalizationRequest& m) {
+    newest.insert_or_assign(m.vehicle_id, m);  // in the order the vehicle sent them
+  });
+  for (const auto& [vehicle, m] : newest) {
+    try {
+      Answer(m);
+    } catch (const InputError& e) {
+      Reject("localization request", e.what());
+    }
+  }
   return n;
 }
 

@@ -10,7 +10,7 @@ struct OdometryService::Io {
   Io(const dds::Participant& p, const dds::Partitions& partition)
       : wheel_topic(dds::Topic<msg::WheelOdometry>(p, dds::topics::kWheelOdometry)),
         odometry_topic(dds::Topic<msg::WheelOdometry>(p, dds::topics::kOdometry)),
-        wheel(p, wheel_topic, partition),
+        wheel(p, wheel_topic, partition, dds::KeepLast(wheel_topic.qos(), dds::kIntegratedStreamReaderDepth)),
         odometry(p, odometry_topic, partition) {}
   dds::Topic<msg::WheelOdometry> wheel_topic;
   dds::Topic<msg::WheelOdometry> odometry_topic;

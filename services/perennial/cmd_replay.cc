@@ -2,7 +2,9 @@
 // `perennial record` back into the mesh, the recorded bytes as they are (dds_writecdr), each
 // channel on its DDS topic with its QoS class and in its partitions. --step publishes one frame
 // (with the fix and the odometry recorded before it) at a time and waits for its pose estimate, as
-// `perennial play --step` does; --rate R follows the recording's clock R times as fast.
+// `perennial play --step` does; --rate R follows the recording's clock R times as fast. Samples
+// that do not decode (a recording of a faulty peer: bench/malformed) go out as they are with
+// --rate, counted as "undecodable"; --step refuses them, since it paces by the frames' stamps.
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
@@ -69,6 +71,7 @@ struct ReplayMessage {
   int64_t log_ns = 0;
   std::vector<uint8_t> data;
   std::optional<int64_t> stamp_ns;  // of a frame or a fix
+  std::string undecodable;          // a frame or fix that does not decode: why
   std::string frame;                // names a frame in errors
 };
 
@@ -178,14 +181,20 @@ std::vector<ReplayMessage> LoadMessages(io::McapReader& reader, const std::map<u
     m.publish_ns = view.publish_time_ns;
     m.log_ns = view.log_time_ns;
     m.data.assign(view.data.begin(), view.data.end());
-    if (it->second.fix) m.stamp_ns = msg::Decode<msg::PoseStamped>(view.data).header.stamp_ns;
-    if (it->second.info.name == dds::topics::kFeatures.name) {
-      const msg::FeatureFrame f = msg::Decode<msg::FeatureFrame>(view.data);
-      m.stamp_ns = f.header.stamp_ns;
-      m.frame = "frame " + std::to_string(f.frame_index) + " (stamp_ns " + std::to_string(f.header.stamp_ns) + ")";
-    } else if (it->second.info.name == dds::topics::kImages.name) {
-      m.stamp_ns = msg::Decode<msg::Image>(view.data).header.stamp_ns;
-      m.frame = "the images of stamp_ns " + std::to_string(*m.stamp_ns);
+    // The stamps pace --step and match estimates to frames. A sample that does not decode (a
+    // recording of a faulty peer) goes out as it is, without one.
+    try {
+      if (it->second.fix) m.stamp_ns = msg::Decode<msg::PoseStamped>(view.data).header.stamp_ns;
+      if (it->second.info.name == dds::topics::kFeatures.name) {
+        const msg::FeatureFrame f = msg::Decode<msg::FeatureFrame>(view.data);
+        m.stamp_ns = f.header.stamp_ns;
+        m.frame = "frame " + std::to_string(f.frame_index) + " (stamp_ns " + std::to_string(f.header.stamp_ns) + ")";
+      } else if (it->second.info.name == dds::topics::kImages.name) {
+        m.stamp_ns = msg::Decode<msg::Image>(view.data).header.stamp_ns;
+        m.frame = "the images of stamp_ns " + std::to_string(*m.stamp_ns);
+      }
+    } catch (const InputError& e) {
+      m.undecodable = "message " + std::to_string(view.sequence) + " of " + view.channel->topic + ": " + e.what();
     }
     out.push_back(std::move(m));
     return true;
@@ -208,6 +217,12 @@ void Run(const ReplayArgs& args) {
   if (args.step) CheckStep(vehicles, args.file);
   std::vector<ReplayMessage> messages = LoadMessages(reader, channels);
   if (messages.empty()) throw InputError(args.file + " holds no message on the topics to replay");
+  size_t undecodable = 0;
+  for (const ReplayMessage& m : messages) {
+    if (m.undecodable.empty()) continue;
+    if (args.step) throw InputError(args.file + ": --step paces by the frames' stamps, and " + m.undecodable);
+    ++undecodable;
+  }
 
   const dds::Domain domain(MeshDomainOptions(args.mesh));
   const dds::Participant participant(domain);
@@ -255,11 +270,11 @@ void Run(const ReplayArgs& args) {
         std::this_thread::sleep_until(due);
       }
     }
-    if (link && c.frames) link->FramePublished(*m.stamp_ns);
+    if (link && c.frames && m.stamp_ns) link->FramePublished(*m.stamp_ns);
     c.writer->Write(m.data);
     ++published[c.topic];
     if (link && args.step && c.fix) link->WaitForFix(*m.stamp_ns);
-    if (c.frames) {
+    if (c.frames && m.stamp_ns) {
       // A frame of several cameras is several images with one stamp: its estimate follows the last.
       const bool last_of_frame = i + 1 == messages.size() || !channels.at(messages[i + 1].channel).frames ||
                                  messages[i + 1].stamp_ns != m.stamp_ns;
@@ -278,6 +293,7 @@ void Run(const ReplayArgs& args) {
                         {"messages", messages.size()},
                         {"published", published},
                         {"frames", frame_count},
+                        {"undecodable", undecodable},
                         {"seconds", std::chrono::duration<double>(Clock::now() - t0).count()}};
   if (link) {
     std::vector<localization::SortieIteration> iterations;

@@ -15,7 +15,10 @@
 #include <vector>
 
 #include "dds_test_support.h"
+#include "perennial/common/error.h"
+#include "perennial/msg/any_message.h"
 #include "perennial/msg/chunking.h"
+#include "perennial/msg/messages.h"
 #include "perennial/msg/messages_testing.h"
 #include "perennial/testing/data.h"
 
@@ -65,6 +68,21 @@ TEST(TopicTable, EverySpecOfTheHeaderIsInTheTable) {
     ++specs;
   }
   EXPECT_EQ(specs, AllTopics().size());
+}
+
+// Code that holds a sample's bytes and its type's name (a recording, a fuzz input) decodes it
+// through msg::DecodeAs: every topic's type is one it knows.
+TEST(TopicTable, EveryTopicTypeDecodesByItsName) {
+  for (const TopicInfo& t : AllTopics()) EXPECT_TRUE(msg::IsMessageType(t.type_name)) << t.name;
+  EXPECT_FALSE(msg::IsMessageType("perennial::msg::NoSuchMessage"));
+  msg::PoseStamped fix;
+  fix.header.stamp_ns = 1;
+  fix.header.frame_id = "map";
+  const std::vector<std::uint8_t> bytes = msg::Encode(fix);
+  EXPECT_NO_THROW(msg::DecodeAs("perennial::msg::PoseStamped", bytes));
+  const std::vector<std::uint8_t> cut(bytes.begin(), bytes.end() - 4);
+  EXPECT_THROW(msg::DecodeAs("perennial::msg::PoseStamped", cut), InputError);
+  EXPECT_THROW(msg::DecodeAs("perennial::msg::NoSuchMessage", bytes), NotFoundError);
 }
 
 TEST(TopicTable, ATopicFromItsSpecHasTheQosOfItsClass) {
@@ -218,6 +236,48 @@ TEST_F(TwoDomains, AnInvalidMeshSampleIsCountedAndSkipped) {
   msg::PoseEstimate lost = ex::ExamplePoseEstimate();
   lost.solve_seconds = -1.0;
   ExpectRejectedAndSkipped(lost, ex::ExamplePoseEstimate(), "PoseEstimate: solve_seconds");
+}
+
+// A faulty writer's sample, which the reader refuses, must not displace another writer's valid
+// answer of the same instance before it is taken: with the state class's keep-last 1 it does
+// (bench/malformed found plays that waited a whole selection timeout for a selection that had
+// been delivered), so the readers of per-frame answers keep kAnswerReaderDepth (qos.h).
+TEST_F(TwoDomains, AFaultyWritersSampleDoesNotDisplaceAValidAnswer) {
+  const std::string name = UniqueTopic("Answer");
+  Topic<msg::LandmarkSelection> topic_a(a_, name, "state", testing::PatientQos());
+  Topic<msg::LandmarkSelection> topic_b(b_, name, "state", testing::PatientQos());
+  Writer<msg::LandmarkSelection> selector(a_, topic_a);
+  Writer<msg::LandmarkSelection> faulty(a_, topic_a);
+  Reader<msg::LandmarkSelection> shallow(b_, topic_b);  // the class's history
+  Reader<msg::LandmarkSelection> deep(b_, topic_b, Partitions{}, KeepLast(topic_b.qos(), kAnswerReaderDepth));
+  ASSERT_TRUE(selector.WaitForReaders(2, kPatience));
+  ASSERT_TRUE(faulty.WaitForReaders(2, kPatience));
+  const msg::LandmarkSelection good = ex::ExampleLandmarkSelection(4, 10);
+  msg::LandmarkSelection bad = good;
+  bad.records.positions.pop_back();
+  selector.Write(good);
+  ASSERT_TRUE(deep.WaitForData(kPatience));  // the answer is at B, neither reader took it
+  BorrowArena arena;
+  TopicTraits<msg::LandmarkSelection>::CType sample{};
+  TopicTraits<msg::LandmarkSelection>::ToC(bad, &sample, &arena);
+  ASSERT_EQ(dds_write(faulty.handle(), &sample), DDS_RETCODE_OK);  // as another implementation could
+  const auto take_both = [](Reader<msg::LandmarkSelection>& reader, TakeStats* stats) {
+    std::vector<msg::LandmarkSelection> delivered;
+    const auto deadline = std::chrono::steady_clock::now() + kPatience;
+    while (stats->rejected == 0 && std::chrono::steady_clock::now() < deadline) {
+      reader.WaitForData(std::chrono::milliseconds(50));
+      for (msg::LandmarkSelection& m : reader.Take(64, stats)) delivered.push_back(std::move(m));
+    }
+    return delivered;
+  };
+  TakeStats deep_stats;
+  const std::vector<msg::LandmarkSelection> kept = take_both(deep, &deep_stats);
+  ASSERT_EQ(kept.size(), 1u);
+  EXPECT_TRUE(kept[0] == good);
+  EXPECT_EQ(deep_stats.rejected, 1u);
+  TakeStats shallow_stats;
+  EXPECT_TRUE(take_both(shallow, &shallow_stats).empty()) << "keep-last 1 should have lost the answer";
+  EXPECT_EQ(shallow_stats.rejected, 1u);
 }
 
 }  // namespace

@@ -38,10 +38,13 @@ inline std::vector<std::filesystem::path> SortiesThroughTheFirstNight(const std:
   return sorties;
 }
 
-// An ingest report without what differs from run to run (times) or by where it ran (the map).
+// An ingest report without what differs from run to run (times), by where it ran (the map) or by
+// how (whether `perennial ingest` resumed an earlier run: the mesh's ingest resumes by its own
+// commit ids and does not report it).
 inline nlohmann::json ReportFigures(nlohmann::json report) {
   report.erase("map");
   report.erase("seconds");
+  report.erase("resumed");
   if (!report.at("summarization").is_null()) {
     for (const char* key : {"seconds", "build_seconds", "solve_seconds"}) report["summarization"].erase(key);
   }

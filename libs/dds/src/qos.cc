@@ -27,6 +27,13 @@ Qos& Qos::operator=(const Qos& other) {
   return *this;
 }
 
+Qos KeepLast(const Qos& base, std::int32_t depth) {
+  if (depth < 1) throw InputError("history depth must be at least 1, got " + std::to_string(depth));
+  Qos qos(base);
+  dds_qset_history(qos.get(), DDS_HISTORY_KEEP_LAST, depth);
+  return qos;
+}
+
 std::vector<std::string_view> QosProfileNames() { return {kStreamQos, kStateQos, kQueueQos}; }
 
 Qos QosForProfile(std::string_view profile, const QosProfileOptions& options) {

@@ -64,4 +64,26 @@ std::vector<std::string_view> QosProfileNames();
 // Throws InputError for an unknown profile name or options that fail Check().
 Qos QosForProfile(std::string_view profile, const QosProfileOptions& options = {});
 
+// How many samples per instance the reader of a per-vehicle "state" topic that carries one
+// answer per frame (requests, selections, fixes, rigs) keeps. Keep-last 1 is the class's
+// history, and a reader's history is shared by every writer of an instance: any other writer's
+// sample (a faulty or malformed one, which the reader then refuses) arriving before the take
+// displaces the valid one, and the vehicle waits a whole selection timeout for an answer that
+// was delivered (bench/malformed measured it: one play in four lost a selection to the stream).
+// The writers keep 1 (a late joiner and the link get the newest only); these readers take all
+// and use the newest valid sample.
+inline constexpr std::int32_t kAnswerReaderDepth = 16;
+
+// How many samples the readers that integrate a stream (the odometry service's wheel odometry,
+// the pose solver's odometry) keep, over the stream class's 8: each sample counts (a lost one
+// bends the prior), and a faulty writer of the same instance adds its samples to the history
+// between two takes. bench/malformed replays malformed odometry at the rate of a recorded
+// `play --step` run (~500 samples/s in bursts) and measured a play whose prior lost a sample at
+// depth 8: a pose solver busy with a frame for ~5 ms then finds ~12 of them ahead of the valid
+// ones.
+inline constexpr std::int32_t kIntegratedStreamReaderDepth = 64;
+
+// `base` with history keep-last `depth`.
+Qos KeepLast(const Qos& base, std::int32_t depth);
+
 }  // namespace perennial::dds
