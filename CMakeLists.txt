@@ -19,6 +19,11 @@ set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 option(PERENNIAL_BUILD_TESTS "Build the tests" ON)
 option(PERENNIAL_BUILD_BENCH "Build the benchmarks" ON)
 option(PERENNIAL_WERROR "Treat warnings in project code as errors" ON)
+# libFuzzer targets fuzz_* (tests/fuzz/) of every parser of untrusted bytes. Needs clang; the
+# project is then compiled with ASan and UBSan (and libFuzzer's coverage), so configure it in its
+# own build folder and build only the fuzz targets (tests/fuzz/README.md). Off: the same targets
+# are plain executables that replay the seed corpus and the regression inputs as tests.
+option(PERENNIAL_FUZZ "Build the libFuzzer targets fuzz_* with clang, ASan and UBSan" OFF)
 
 # The one setting through which code and tests find the shared real recordings.
 set(PERENNIAL_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH
@@ -133,6 +138,19 @@ function(perennial_add_benchmark NAME)
   perennial_warnings(${target})
 endfunction()
 
+# ---- fuzzing (PERENNIAL_FUZZ) ---------------------------------------------------------------------
+# Every target of the build gets the sanitizers and libFuzzer's instrumentation; only the fuzz_*
+# executables link libFuzzer's main (tests/fuzz/CMakeLists.txt). UB aborts rather than being
+# reported and continued, so libFuzzer counts it as a crash.
+if(PERENNIAL_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "PERENNIAL_FUZZ needs clang: -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer -gline-tables-only)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 # ---- the project -------------------------------------------------------------------------------
 
 # Layer order: each library may depend only on those before it (see libs/CMakeLists.txt).
@@ -148,4 +166,9 @@ if(PERENNIAL_BUILD_TESTS)
 endif()
 if(PERENNIAL_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+# tests/ adds tests/fuzz itself; a fuzz build without the other tests still needs it.
+if(PERENNIAL_FUZZ AND NOT PERENNIAL_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests/fuzz)
 endif()

@@ -15,6 +15,7 @@ PACKAGES=(
   libsqlite3-dev libzstd-dev liblz4-dev zlib1g-dev
   libyaml-cpp-dev libcli11-dev libspdlog-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  clang libfuzzer-14-dev
   python3 python3-numpy python3-matplotlib
   nodejs npm
 )

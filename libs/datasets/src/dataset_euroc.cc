@@ -7,6 +7,7 @@
 #include <limits>
 #include <fstream>
 #include <sstream>
+#include <system_error>
 
 #include "dataset_common.h"
 #include "perennial/common/error.h"
@@ -58,9 +59,10 @@ std::vector<double> Numbers(const YAML::Node& node, const fs::path& path, const 
   return out;
 }
 
-msg::CameraDescription LoadCamera(const fs::path& cam_dir) {
-  const fs::path path = cam_dir / "sensor.yaml";
-  const YAML::Node yaml = LoadAslYaml(path);
+msg::CameraDescription LoadCameraFields(const fs::path& path, const YAML::Node& yaml, const fs::path& cam_dir) {
+  if (!yaml.IsMap()) {
+    throw InputError("camera calibration " + path.string() + " is not a YAML mapping");
+  }
   msg::CameraDescription camera;
   camera.name = cam_dir.filename().string();
   const std::string model = yaml["camera_model"] ? yaml["camera_model"].as<std::string>() : "";
@@ -79,6 +81,13 @@ msg::CameraDescription LoadCamera(const fs::path& cam_dir) {
                      "' is not supported (expected radial-tangential or equidistant)");
   }
   const auto resolution = Numbers(yaml["resolution"], path, "resolution", 2);
+  for (const double v : resolution) {
+    // Checked before the conversion, which is undefined for a value outside uint32_t.
+    if (!(v >= 1.0 && v <= 65535.0) || v != std::floor(v)) {
+      throw InputError("camera calibration " + path.string() + ": resolution " + std::to_string(v) +
+                       " is not a whole number of pixels in [1, 65535]");
+    }
+  }
   camera.width = static_cast<uint32_t>(resolution[0]);
   camera.height = static_cast<uint32_t>(resolution[1]);
   camera.intrinsics = Numbers(yaml["intrinsics"], path, "intrinsics", 4);
@@ -102,6 +111,17 @@ msg::CameraDescription LoadCamera(const fs::path& cam_dir) {
     throw InputError("camera calibration " + path.string() + ": " + e.what());
   }
   return camera;
+}
+
+msg::CameraDescription LoadCamera(const fs::path& cam_dir) {
+  const fs::path path = cam_dir / "sensor.yaml";
+  const YAML::Node yaml = LoadAslYaml(path);
+  try {
+    return LoadCameraFields(path, yaml, cam_dir);
+  } catch (const YAML::Exception& e) {
+    // A field of the wrong shape: a scalar where a mapping belongs, a list where text does.
+    throw InputError("camera calibration " + path.string() + ": " + e.what());
+  }
 }
 
 struct ImageEntry {
@@ -165,8 +185,15 @@ DatasetImportSummary ImportEurocImpl(const fs::path& dir, const fs::path& out,
       }
       fs::path file = cam_dirs[c] / "data" / row.fields[1];
       // Excerpts of ASL recordings often keep data.csv whole but fewer images: an image listed and
-      // absent is skipped and counted; an image present that does not decode is an error.
-      if (!fs::exists(file)) {
+      // absent is skipped and counted; an image present that does not decode is an error. A name
+      // that cannot be looked up (too long, ...) is an error of the list.
+      std::error_code lookup;
+      const bool exists = fs::exists(file, lookup);
+      if (lookup) {
+        throw InputError(csv.string() + ":" + std::to_string(row.line) + ": image " + file.string() +
+                         " cannot be looked up: " + lookup.message());
+      }
+      if (!exists) {
         ++missing[c];
         continue;
       }

@@ -104,7 +104,14 @@ DatasetImportSummary ImportKittiImpl(const fs::path& dir, const fs::path& out,
   double rate_hz = 10.0;
   if (stamps.size() > 1) {
     std::vector<int64_t> dt;
-    for (size_t i = 1; i < stamps.size(); ++i) dt.push_back(stamps[i] - stamps[i - 1]);
+    for (size_t i = 1; i < stamps.size(); ++i) {
+      int64_t interval = 0;
+      if (__builtin_sub_overflow(stamps[i], stamps[i - 1], &interval)) {
+        throw InputError(times_path.string() + ": frames " + std::to_string(i - 1) + " and " + std::to_string(i) +
+                         " are further apart than nanosecond stamps can count");
+      }
+      dt.push_back(interval);
+    }
     std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
     rate_hz = 1e9 / static_cast<double>(dt[dt.size() / 2]);
   }

@@ -187,6 +187,12 @@ int64_t ParseDateTimeNs(std::string_view date, std::string_view time, std::strin
                      "' is not a valid date YYYY-MM-DD and time HH:MM");
   }
   const int64_t seconds = DaysFromCivil(year, month, day) * 86400 + hour * 3600 + minute * 60;
+  // int64_t nanoseconds since 1970 span the years 1677 to 2262 only.
+  constexpr int64_t kMaxSeconds = std::numeric_limits<int64_t>::max() / 1'000'000'000LL;
+  if (seconds > kMaxSeconds || seconds < -kMaxSeconds) {
+    throw InputError(std::string(field) + " = '" + std::string(date) + " " + std::string(time) +
+                     "' is outside the years 1678 to 2262 that nanosecond stamps can hold");
+  }
   return seconds * 1'000'000'000LL;
 }
 

@@ -1,0 +1,2 @@
+vehicle: car-1
+keypoints: 500

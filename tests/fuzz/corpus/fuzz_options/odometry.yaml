@@ -1,0 +1,2 @@
+vehicle: car-1
+merge_ms: 0

@@ -1,0 +1,9 @@
+vehicle: car-1
+selection_timeout_ms: 500
+degraded_timeout_ms: 2000
+input_wait_ms: 50
+max_queued_frames: 4
+downlink_budget: 0
+relocalize_after_lost: 3
+relocalize_on_failure: true
+compute_reference: false

@@ -1,0 +1,9 @@
+min_per_vertex: 10
+session_weight: 1.0
+observation_weight: 0.5
+slack_cost: 1000
+mip_gap: 0.01
+max_attempts: 3
+commit_chunk_bytes: 65536
+commit_timeout_s: 30
+commit_resend_s: 2
