@@ -16,7 +16,7 @@
 // so bytes it refuses never reach a service (a peer that sends them is stopped by the receiving
 // Cyclone); what reaches the services is CDR of the right shape that our decoders must refuse
 // (non-finite numbers, counts that disagree, ids and enums out of range, blobs that do not parse). Files of --corpus (fuzz_cdr's corpus:
-// a first byte selecting the type in the order of tests/fuzz/cdr_types.h, then the bytes) that
+// a first byte selecting the type in the order of msg::AllMessageTypes, then the bytes) that
 // decode to no valid sample are interleaved on their types' channels. Prints what it wrote as
 // JSON.
 #include <unistd.h>
@@ -234,13 +234,9 @@ int Main(const Args& a) {
   const int64_t first = messages.front().log_ns;
   const int64_t span = std::max<int64_t>(messages.back().log_ns - first, 1) + 100'000'000;  // a pause between passes
 
-  // fuzz_cdr's corpus: files whose first byte selects the type (tests/fuzz/cdr_types.h's order).
-  static const std::vector<std::string> kCorpusTypes = {
-      "PoseStamped",       "Image",          "Imu",           "WheelOdometry",      "CameraDescription",
-      "RigDescription",    "CameraFeatures", "FeatureFrame",  "MapVersion",         "LocalizationRequest",
-      "LandmarkSelection", "PoseEstimate",   "VehicleLink",   "CommitRequest",      "CommitResult",
-      "MapRequest",        "MapChunk",       "SummarizeRequest", "SummarizeResult", "SortieChunk",
-      "UploadStatus",      "ServiceStatus",  "CameraAssociations", "FeatureAssociations"};
+  // fuzz_cdr's corpus: files whose first byte selects the type, modulo the types and one more
+  // selector for packed id lists (tests/fuzz/fuzz_cdr.cc), which carry no topic's sample.
+  constexpr size_t kTypes = msg::kAllMessageTypeNames.size();
   std::map<std::string, std::vector<Bytes>> corpus;  // by type, refused ones only
   size_t corpus_files = 0;
   if (!a.corpus.empty()) {
@@ -250,7 +246,9 @@ int Main(const Args& a) {
       const Bytes file((std::istreambuf_iterator<char>(in)), {});
       if (file.empty()) continue;
       ++corpus_files;
-      const std::string type = "perennial::msg::" + kCorpusTypes[file[0] % kCorpusTypes.size()];
+      const size_t selector = file[0] % (kTypes + 1);
+      if (selector == kTypes) continue;
+      const std::string type(msg::kAllMessageTypeNames[selector]);
       const Bytes bytes(file.begin() + 1, file.end());
       if (Refused(type, bytes)) corpus[type].push_back(bytes);
     }
