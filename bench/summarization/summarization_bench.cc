@@ -3,11 +3,16 @@
 // a budget (default 150k) by
 //   - CBC (exact MILP under a time limit): wall time against the limit, objective, bound, gap;
 //   - Ipopt (relaxation + rounding and repair): time, gap to its own bound and to CBC's;
+//   - CBC on spatial blocks (SummarizerOptions::block_columns, "blocks"): the same, and its
+//     objective against the monolithic CBC's bound when that ran (--cbc-time-limit);
 //   - lp_solve 5.5 (the solver of the maplab peer) on the same formulation, with set_timeout:
 //     time, objective, and the ratios to CBC.
-// Prints a table on stderr and a JSON summary on stdout (and to --json when given).
+// Every selection is checked against the exact ILP: exactly the budget kept, and its objective
+// recomputed with Evaluate from the kept ids. Prints a table on stderr and a JSON summary on
+// stdout (and to --json when given). Figures and commands: bench/summarization/README.md.
 //
-// Target: CBC gap < 0.5 % within 60 s on 350k -> 150k.
+// Targets: CBC gap < 0.5 % within 60 s on 350k -> 150k; at fleet scale (1M -> 350k, and 350k ->
+// 150k at b = 300) a gap <= 0.1 % within 30 s.
 #include <time.h>
 
 #include <CLI/CLI.hpp>
@@ -49,59 +54,6 @@ double CpuSeconds() {
 
 nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
-// The synthetic generator's sessions assembled in memory with store-like sequential ids (the
-// SQLite round trip is the map store benchmark's business, not this one's).
-map::Map SyntheticMap(const map::SyntheticMapOptions& o) {
-  map::SyntheticMapGenerator gen(o);
-  map::MapData data;
-  int64_t next_session = 1;
-  int64_t next_vertex = 1;
-  int64_t next_landmark = 1;
-  for (uint32_t k = 0; k < o.num_rich_sessions; ++k) {
-    const map::RichSessionInput in = gen.RichSession(k);
-    map::RichSessionIds ids;
-    ids.session = map::SessionId(next_session++);
-    data.sessions.push_back({ids.session, in.session.name, map::SessionKind::kRich,
-                             in.session.start_ns, in.session.end_ns, in.session.conditions,
-                             in.session.decision});
-    for (const map::NewVertex& v : in.vertices) {
-      ids.vertices.push_back(map::VertexId(next_vertex++));
-      data.vertices.push_back({ids.vertices.back(), ids.session, v.stamp_ns, v.map_from_body});
-    }
-    for (const map::NewLandmark& l : in.landmarks) {
-      ids.landmarks.push_back(map::LandmarkId(next_landmark++));
-      map::Landmark ml;
-      ml.id = ids.landmarks.back();
-      ml.position_in_map = l.position_in_map;
-      ml.descriptor_count = l.descriptor_count;
-      ml.descriptors = l.descriptors;
-      ml.created_by = ids.session;
-      data.landmarks.push_back(std::move(ml));
-    }
-    for (const map::NewObservation& ob : in.observations) {
-      map::Observation mo;
-      mo.vertex = ids.vertices[ob.vertex];
-      mo.landmark = ob.landmark.is_new() ? ids.landmarks[ob.landmark.new_index()]
-                                         : ob.landmark.existing_id();
-      mo.camera = ob.camera;
-      mo.keypoint = ob.keypoint;
-      mo.x = ob.x;
-      mo.y = ob.y;
-      ++data.landmarks[static_cast<size_t>(mo.landmark.value() - 1)].observation_count;
-      data.observations.push_back(mo);
-    }
-    gen.Committed(k, ids);
-  }
-  for (uint32_t k = 0; k < o.num_observation_sessions; ++k) {
-    const map::ObservationSessionInput in = gen.ObservationSession(k);
-    const map::SessionId id(next_session++);
-    data.sessions.push_back({id, in.session.name, map::SessionKind::kObservation,
-                             in.session.start_ns, in.session.end_ns, in.session.conditions,
-                             in.session.decision});
-    for (const map::Mark& mk : in.marks) data.marks.push_back({mk.landmark, id, mk.count});
-  }
-  return map::Map(std::move(data));
-}
 
 // How the cost q shapes the selection: mean |Z_l| and observation count of kept vs removed.
 nlohmann::json SelectionProfile(const map::Map& m, const summ::SummarizationResult& r) {
@@ -122,6 +74,24 @@ nlohmann::json SelectionProfile(const map::Map& m, const summ::SummarizationResu
           {"mean_sessions_removed", z_removed / nr},
           {"mean_observations_kept", o_kept / nk},
           {"mean_observations_removed", o_removed / nr}};
+}
+
+// The result as a selection of the instance's columns, checked against the exact ILP: exactly the
+// budget kept, and the objective the result reports is that of its kept ids (Evaluate).
+void CheckSelection(const map::Map& m, const summ::SummarizationProblem& p,
+                    const summ::SummarizationResult& r) {
+  std::vector<uint8_t> keep(p.num_columns(), 0);
+  for (const map::LandmarkId id : r.kept) keep[m.LandmarkIndex(id)] = 1;
+  const summ::Evaluation e = summ::Evaluate(p, keep);
+  if (e.kept != p.budget || r.kept.size() + r.removed.size() != p.num_columns()) {
+    throw perennial::InvariantError("bench_summarization: " + std::to_string(e.kept) +
+                                    " landmarks kept for a budget of " + std::to_string(p.budget));
+  }
+  // Both are the same sum over the same selection, in another order: 1e-9 relative is rounding.
+  if (std::abs(e.objective - r.objective) > 1e-9 * std::max(1.0, std::abs(e.objective)) ||
+      e.total_slack != r.total_slack) {
+    throw perennial::InvariantError("bench_summarization: the reported objective is not the selection's");
+  }
 }
 
 nlohmann::json ResultJson(const summ::SummarizationResult& r, double cpu_s) {
@@ -219,7 +189,10 @@ int main(int argc, char** argv) {
   uint64_t budget = 150000;
   double time_limit_s = 60.0;
   uint32_t b = 30;
-  std::string solvers = "cbc,ipopt,lpsolve";
+  std::string solvers = "cbc,blocks,ipopt,lpsolve";
+  double cbc_time_limit_s = 0.0;
+  double mip_gap = summ::SummarizerOptions{}.mip_gap;
+  uint32_t block_columns = summ::SummarizerOptions{}.block_columns;
   std::string json_path;
   bool verbose = false;
   bool check = false;
@@ -232,7 +205,11 @@ int main(int argc, char** argv) {
   app.add_option("--budget", budget, "landmarks to keep")->capture_default_str();
   app.add_option("--time-limit", time_limit_s, "per-solver time limit, seconds")->capture_default_str();
   app.add_option("--min-per-vertex", b, "b")->capture_default_str();
-  app.add_option("--solvers", solvers, "comma-separated: cbc, ipopt, lpsolve")->capture_default_str();
+  app.add_option("--solvers", solvers, "comma-separated: cbc, blocks, ipopt, lpsolve")->capture_default_str();
+  app.add_option("--mip-gap", mip_gap, "relative gap at which CBC (and lp_solve) stop")->capture_default_str();
+  app.add_option("--cbc-time-limit", cbc_time_limit_s,
+                 "time limit of the monolithic CBC, seconds (0: --time-limit)")->capture_default_str();
+  app.add_option("--block-columns", block_columns, "landmarks per block of \"blocks\"")->capture_default_str();
   app.add_option("--json", json_path, "also write the JSON summary here");
   app.add_option("--cbc-param", cbc_params, "extra CBC parameter name=value (repeatable)");
   app.add_flag("--verbose", verbose, "solver logs");
@@ -249,7 +226,7 @@ int main(int argc, char** argv) {
 
   try {
     Clock::time_point t = Clock::now();
-    const map::Map m = SyntheticMap(mo);
+    const map::Map m = map::SyntheticMapInMemory(mo);
     const double generate_s = Seconds(t);
     if (check) map::CheckInvariants(m);
     std::fprintf(stderr, "map: %zu landmarks, %zu vertices, %zu observations, %zu marks (%.1f s)\n",
@@ -260,6 +237,7 @@ int main(int argc, char** argv) {
     so.problem.budget = budget;
     so.problem.min_landmarks_per_vertex = b;
     so.time_limit_s = time_limit_s;
+    so.mip_gap = mip_gap;
     so.verbose = verbose;
     for (const std::string& kv : cbc_params) {
       const size_t eq = kv.find('=');
@@ -290,6 +268,7 @@ int main(int argc, char** argv) {
           {"min_per_vertex", b},
           {"slack_cost", so.problem.slack_cost},
           {"time_limit_s", time_limit_s},
+          {"mip_gap", mip_gap},
           {"generate_seconds", generate_s},
           {"build_seconds", build_s},
           {"zero_multiplier_bound", trivial_bound}}}};
@@ -319,30 +298,69 @@ int main(int argc, char** argv) {
     double cbc_seconds = std::nan("");
     if (wants("cbc")) {
       so.solver = summ::SummarizerSolver::kCbc;
+      so.block_columns = 0;  // the monolithic MILP
+      if (cbc_time_limit_s > 0.0) so.time_limit_s = cbc_time_limit_s;
       const double cpu0 = CpuSeconds();
       const summ::SummarizationResult r = summ::Summarize(p, ids, 0, so);
       const double cpu_s = CpuSeconds() - cpu0;
+      so.time_limit_s = time_limit_s;
+      CheckSelection(m, p, r);
       doc["cbc"] = ResultJson(r, cpu_s);
       doc["cbc"]["selection"] = SelectionProfile(m, r);
       // The limit is a promise about the wall clock of the whole call (the rounding heuristic,
       // the root LP and branch and cut): how far past it did the call end?
-      doc["cbc"]["time_limit_s"] = time_limit_s;
-      doc["cbc"]["seconds_over_limit"] = r.solve_seconds - time_limit_s;
+      const double cbc_limit = cbc_time_limit_s > 0.0 ? cbc_time_limit_s : time_limit_s;
+      doc["cbc"]["time_limit_s"] = cbc_limit;
+      doc["cbc"]["seconds_over_limit"] = r.solve_seconds - cbc_limit;
       cbc_objective = r.objective;
       cbc_bound = r.bound;
       cbc_seconds = r.solve_seconds;
       std::fprintf(stderr,
                    "cbc     %-18s %8.2f s wall (limit %.0f s, %+.2f s; cpu %.2f s)  objective %.6f  bound %.6f  "
                    "gap %.5f %%  slack %llu\n        %s\n",
+                   std::string(summ::StatusName(r.status)).c_str(), r.solve_seconds, cbc_limit,
+                   r.solve_seconds - cbc_limit, cpu_s, r.objective, r.bound, 100 * r.gap,
+                   static_cast<unsigned long long>(r.total_slack), r.message.c_str());
+    }
+    if (wants("blocks")) {
+      so.solver = summ::SummarizerSolver::kCbc;
+      so.block_columns = block_columns;
+      const double cpu0 = CpuSeconds();
+      const summ::SummarizationResult r = summ::Summarize(p, ids, 0, so);
+      const double cpu_s = CpuSeconds() - cpu0;
+      so.block_columns = 0;
+      CheckSelection(m, p, r);
+      doc["blocks"] = ResultJson(r, cpu_s);
+      doc["blocks"]["block_columns"] = block_columns;
+      doc["blocks"]["time_limit_s"] = time_limit_s;
+      doc["blocks"]["seconds_over_limit"] = r.solve_seconds - time_limit_s;
+      std::string vs_monolithic;
+      if (std::isfinite(cbc_bound)) {
+        // The decomposition's selection against the bound of the whole problem that the
+        // monolithic CBC proved (its root LP bound, raised by branch and cut when that finished).
+        const double gap = (r.objective - cbc_bound) / std::abs(cbc_bound);
+        doc["blocks"]["monolithic_bound"] = cbc_bound;
+        doc["blocks"]["gap_to_monolithic_bound"] = gap;
+        doc["blocks"]["objective_minus_monolithic_objective"] = r.objective - cbc_objective;
+        doc["blocks"]["own_bound_below_monolithic_bound"] = (cbc_bound - r.bound) / std::abs(cbc_bound);
+        char text[160];
+        std::snprintf(text, sizeof(text), "  gap to the monolithic bound %.5f %% (own bound %.5f %% below it)",
+                      100 * gap, 100 * (cbc_bound - r.bound) / std::abs(cbc_bound));
+        vs_monolithic = text;
+      }
+      std::fprintf(stderr,
+                   "blocks  %-18s %8.2f s wall (limit %.0f s, %+.2f s; cpu %.2f s)  objective %.6f  bound %.6f  "
+                   "gap %.5f %%  slack %llu%s\n        %s\n",
                    std::string(summ::StatusName(r.status)).c_str(), r.solve_seconds, time_limit_s,
                    r.solve_seconds - time_limit_s, cpu_s, r.objective, r.bound, 100 * r.gap,
-                   static_cast<unsigned long long>(r.total_slack), r.message.c_str());
+                   static_cast<unsigned long long>(r.total_slack), vs_monolithic.c_str(), r.message.c_str());
     }
     if (wants("ipopt")) {
       so.solver = summ::SummarizerSolver::kIpopt;
       const double cpu0 = CpuSeconds();
       const summ::SummarizationResult r = summ::Summarize(p, ids, 0, so);
       doc["ipopt"] = ResultJson(r, CpuSeconds() - cpu0);
+      CheckSelection(m, p, r);
       if (std::isfinite(cbc_objective)) {
         doc["ipopt"]["gap_to_cbc_objective"] = (r.objective - cbc_objective) / std::abs(cbc_objective);
         const double best_bound = std::max(cbc_bound, r.bound);

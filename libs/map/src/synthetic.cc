@@ -304,4 +304,56 @@ SyntheticMapCounts WriteSyntheticMap(const SyntheticMapOptions& options, MapStor
   return counts;
 }
 
+Map SyntheticMapInMemory(const SyntheticMapOptions& o) {
+  SyntheticMapGenerator gen(o);
+  MapData data;
+  int64_t next_session = 1;
+  int64_t next_vertex = 1;
+  int64_t next_landmark = 1;
+  for (uint32_t k = 0; k < o.num_rich_sessions; ++k) {
+    const RichSessionInput in = gen.RichSession(k);
+    RichSessionIds ids;
+    ids.session = SessionId(next_session++);
+    data.sessions.push_back({ids.session, in.session.name, SessionKind::kRich,
+                             in.session.start_ns, in.session.end_ns, in.session.conditions,
+                             in.session.decision});
+    for (const NewVertex& v : in.vertices) {
+      ids.vertices.push_back(VertexId(next_vertex++));
+      data.vertices.push_back({ids.vertices.back(), ids.session, v.stamp_ns, v.map_from_body});
+    }
+    for (const NewLandmark& l : in.landmarks) {
+      ids.landmarks.push_back(LandmarkId(next_landmark++));
+      Landmark ml;
+      ml.id = ids.landmarks.back();
+      ml.position_in_map = l.position_in_map;
+      ml.descriptor_count = l.descriptor_count;
+      ml.descriptors = l.descriptors;
+      ml.created_by = ids.session;
+      data.landmarks.push_back(std::move(ml));
+    }
+    for (const NewObservation& ob : in.observations) {
+      Observation mo;
+      mo.vertex = ids.vertices[ob.vertex];
+      mo.landmark = ob.landmark.is_new() ? ids.landmarks[ob.landmark.new_index()]
+                                         : ob.landmark.existing_id();
+      mo.camera = ob.camera;
+      mo.keypoint = ob.keypoint;
+      mo.x = ob.x;
+      mo.y = ob.y;
+      ++data.landmarks[static_cast<size_t>(mo.landmark.value() - 1)].observation_count;
+      data.observations.push_back(mo);
+    }
+    gen.Committed(k, ids);
+  }
+  for (uint32_t k = 0; k < o.num_observation_sessions; ++k) {
+    const ObservationSessionInput in = gen.ObservationSession(k);
+    const SessionId id(next_session++);
+    data.sessions.push_back({id, in.session.name, SessionKind::kObservation,
+                             in.session.start_ns, in.session.end_ns, in.session.conditions,
+                             in.session.decision});
+    for (const Mark& mk : in.marks) data.marks.push_back({mk.landmark, id, mk.count});
+  }
+  return Map(std::move(data));
+}
+
 }  // namespace perennial::map

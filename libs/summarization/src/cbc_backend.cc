@@ -18,6 +18,7 @@
 #include <limits>
 #include <numeric>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -83,17 +84,26 @@ void LoadProblem(const SummarizationProblem& problem, OsiClpSolverInterface* sol
   solver->setObjSense(1.0);
 }
 
+// The row duals of the coverage rows of a (possibly interrupted) LP, clamped to [0, λ] (where
+// LagrangianBound clamps them too); empty when Clp has none or they are not finite.
+std::vector<double> CoverageDuals(const SummarizationProblem& problem,
+                                  const OsiClpSolverInterface& solver) {
+  const double* row_price = solver.getRowPrice();
+  if (row_price == nullptr) return {};
+  // Row 0 is the budget, which LagrangianBound solves exactly.
+  std::vector<double> pi(row_price + 1, row_price + 1 + problem.num_rows());
+  for (double& v : pi) {
+    if (!std::isfinite(v)) return {};
+    v = std::clamp(v, 0.0, problem.slack_cost);
+  }
+  return pi;
+}
+
 // The lower bound that the row duals of a (possibly interrupted) LP certify: LagrangianBound holds
 // for any multipliers, so even the duals of an LP stopped halfway give a valid bound.
-double DualBound(const SummarizationProblem& problem, const OsiClpSolverInterface& solver) {
-  const double* row_price = solver.getRowPrice();
-  if (row_price == nullptr) return std::numeric_limits<double>::quiet_NaN();
-  // Row 0 is the budget, which LagrangianBound solves exactly.
-  const std::span<const double> coverage(row_price + 1, problem.num_rows());
-  for (const double pi : coverage) {
-    if (!std::isfinite(pi)) return std::numeric_limits<double>::quiet_NaN();
-  }
-  return LagrangianBound(problem, coverage);
+double DualBound(const SummarizationProblem& problem, std::span<const double> duals) {
+  if (duals.size() != problem.num_rows()) return std::numeric_limits<double>::quiet_NaN();
+  return LagrangianBound(problem, duals);
 }
 
 // The warm start as a full solution of the MILP: the kept x_i and the slack ζ_j they need.
@@ -140,19 +150,22 @@ bool PreferBarrier(const SummarizationProblem& problem) {
 
 // What is returned when CBC gets no incumbent of its own: the warm start (Summarize puts the
 // rounding heuristic's selection in its place, also when CBC was given none), with `bound`.
-BackendResult Fallback(std::span<const uint8_t> warm_start, double bound, std::string message) {
+BackendResult Fallback(std::span<const uint8_t> warm_start, double bound, std::string message,
+                       std::vector<double> duals,
+                       std::string_view returned = "the rounding heuristic's selection") {
   BackendResult r;
+  r.row_duals = std::move(duals);
   r.status = SummaryStatus::kHeuristicFallback;
   r.keep.assign(warm_start.begin(), warm_start.end());
   r.bound = bound;
-  r.message = std::move(message) + "; returning the rounding heuristic's selection";
+  r.message = std::move(message) + "; returning " + std::string(returned);
   return r;
 }
 
 }  // namespace
 
 BackendResult SolveWithCbc(const SummarizationProblem& problem, const SummarizerOptions& options,
-                           std::span<const uint8_t> warm_start) {
+                           std::span<const uint8_t> warm_start, bool branch_and_cut) {
   const Clock::time_point start = Clock::now();
   const double limit = options.time_limit_s;
   const uint32_t n = problem.num_columns();
@@ -187,46 +200,86 @@ BackendResult SolveWithCbc(const SummarizationProblem& problem, const Summarizer
   const double lp_seconds = SecondsSince(lp_start);
   const int lp_iterations = solver->getIterationCount();
   const std::string lp_method = barrier ? "barrier" : "dual simplex";
+  std::vector<double> duals = CoverageDuals(problem, *solver);
   if (!solver->isProvenOptimal()) {
-    const double bound = DualBound(problem, *solver);
+    const double bound = DualBound(problem, duals);
     // Clp's secondary status 9: status 3 (a limit) reached through the time limit.
-    if (clp->status() == 3 && clp->secondaryStatus() == 9) {
-      return Fallback(warm_start, bound,
-                      "CBC: the root LP hit the time limit of " + Seconds(limit) + " after " +
-                          std::to_string(lp_iterations) + " iterations of the " + lp_method);
-    }
-    return Fallback(warm_start, bound,
-                    "CBC: the root LP ended without an optimum (Clp status " +
-                        std::to_string(clp->status()) + ", secondary " +
-                        std::to_string(clp->secondaryStatus()) + ") after " + Seconds(lp_seconds));
+    BackendResult r =
+        clp->status() == 3 && clp->secondaryStatus() == 9
+            ? Fallback(warm_start, bound,
+                       "CBC: the root LP hit the time limit of " + Seconds(limit) + " after " +
+                           std::to_string(lp_iterations) + " iterations of the " + lp_method,
+                       std::move(duals))
+            : Fallback(warm_start, bound,
+                       "CBC: the root LP ended without an optimum (Clp status " +
+                           std::to_string(clp->status()) + ", secondary " +
+                           std::to_string(clp->secondaryStatus()) + ") after " + Seconds(lp_seconds),
+                       std::move(duals));
+    r.lp_seconds = lp_seconds;
+    return r;
   }
   // The bound of the LP optimum, recomputed exactly from its duals (Clp's objective carries its
   // primal tolerances).
-  double lp_bound = DualBound(problem, *solver);
+  double lp_bound = DualBound(problem, duals);
   if (!std::isfinite(lp_bound)) lp_bound = solver->getObjValue();
   const std::string lp_part = "root LP " + Seconds(lp_seconds) + " (" + lp_method + ", " +
                               std::to_string(lp_iterations) + " iterations)";
-  const double start_objective = warm_start.empty() ? std::numeric_limits<double>::infinity()
-                                                    : Evaluate(problem, warm_start).objective;
-  if (!warm_start.empty()) {
-    // When the LP bound already proves the warm start within mip_gap, CBC would only prune its
-    // root by the incumbent's cutoff, after 7 s CPU of setting up its heuristics and cut
-    // generators (each copies the 5M-non-zero matrix; 350k landmarks, b = 30).
-    if (start_objective - lp_bound <= options.mip_gap * std::abs(lp_bound)) {
-      BackendResult r;
-      r.keep.assign(warm_start.begin(), warm_start.end());
-      r.bound = lp_bound;
-      r.status = SummaryStatus::kOptimal;
-      r.message = "CBC: the root LP bound proves the rounding heuristic's selection optimal "
-                  "within mip_gap " +
-                  std::to_string(options.mip_gap) + "; no branch and cut needed; " + lp_part;
-      return r;
+  // The LP optimum rounded and repaired (RoundAndRepair from the fractional x) becomes the
+  // incumbent when it beats the warm start: where coverage binds, the LP is nearly integral and
+  // its rounding is far better than the rounding from -q (350k landmarks, b = 300: 3,229,054 in
+  // 0.5 s against 6,464,079 for the warm start, the LP bound at 3,228,815; from the warm start,
+  // 36 s of branch and cut had reached 3,229,420).
+  std::vector<uint8_t> incumbent(warm_start.begin(), warm_start.end());
+  double incumbent_objective = warm_start.empty() ? std::numeric_limits<double>::infinity()
+                                                  : Evaluate(problem, warm_start).objective;
+  std::string incumbent_name = "the rounding heuristic's selection";
+  uint64_t lp_rounding_swaps = 0;
+  if (const double* lp_x = solver->getColSolution(); lp_x != nullptr) {
+    RepairStats stats;
+    std::vector<uint8_t> rounded = RoundAndRepair(problem, std::span<const double>(lp_x, n), &stats);
+    const double rounded_objective = Evaluate(problem, rounded).objective;
+    if (rounded_objective < incumbent_objective) {
+      incumbent = std::move(rounded);
+      incumbent_objective = rounded_objective;
+      incumbent_name = "the root LP's solution, rounded and repaired";
+      lp_rounding_swaps = stats.coverage_swaps + stats.score_swaps;
     }
   }
+  const auto fallback = [&](std::string message) {
+    BackendResult r = Fallback(incumbent, lp_bound, std::move(message), std::move(duals), incumbent_name);
+    r.repair_swaps = lp_rounding_swaps;
+    r.lp_seconds = lp_seconds;
+    return r;
+  };
+  // The incumbent with the root LP's bound and duals, and no branch and cut.
+  const auto root_result = [&](SummaryStatus status, std::string message) {
+    BackendResult r;
+    r.keep = incumbent;
+    r.bound = lp_bound;
+    r.row_duals = std::move(duals);
+    r.repair_swaps = lp_rounding_swaps;
+    r.lp_seconds = lp_seconds;
+    r.status = status;
+    r.message = std::move(message);
+    return r;
+  };
+  if (!incumbent.empty()) {
+    // When the LP bound already proves the incumbent within mip_gap, CBC would only prune its
+    // root by the incumbent's cutoff, after 7 s CPU of setting up its heuristics and cut
+    // generators (each copies the 5M-non-zero matrix; 350k landmarks, b = 30).
+    if (incumbent_objective - lp_bound <= options.mip_gap * std::abs(lp_bound)) {
+      return root_result(SummaryStatus::kOptimal, "CBC: the root LP bound proves " + incumbent_name +
+                                                      " optimal within mip_gap " + std::to_string(options.mip_gap) +
+                                                      "; no branch and cut needed; " + lp_part);
+    }
+  }
+  if (!branch_and_cut) {
+    return root_result(SummaryStatus::kTimeLimit,
+                       "CBC: root LP only (no branch and cut asked); returning " + incumbent_name + "; " + lp_part);
+  }
   if (SecondsSince(start) >= limit) {
-    return Fallback(warm_start, lp_bound,
-                    "CBC: the root LP took the whole time limit of " + Seconds(limit) +
-                        "; no time left for branch and cut");
+    return fallback("CBC: the root LP took the whole time limit of " + Seconds(limit) +
+                    "; no time left for branch and cut");
   }
 
   // Branch and cut from the LP's optimal basis. CBC looks at its limit between steps only, and one
@@ -243,9 +296,9 @@ BackendResult SolveWithCbc(const SummarizationProblem& problem, const Summarizer
   // by a "reduced search" (10-20 s here) although every column is given. It is feasible by
   // construction, so CBC is told not to check it (the check ran for more than 19 min of CPU at
   // b = 300 before it was stopped).
-  if (!warm_start.empty()) {
-    const std::vector<double> x = StartSolution(problem, warm_start);
-    model.setBestSolution(x.data(), static_cast<int>(x.size()), start_objective, false);
+  if (!incumbent.empty()) {
+    const std::vector<double> x = StartSolution(problem, incumbent);
+    model.setBestSolution(x.data(), static_cast<int>(x.size()), incumbent_objective, false);
   }
   // CBC counts CPU time unless told otherwise; the limit is a promise about the wall clock.
   // CGL preprocessing finds nothing to tighten in an all-ones 0/1 matrix but costs several times
@@ -275,11 +328,12 @@ BackendResult SolveWithCbc(const SummarizationProblem& problem, const Summarizer
                            : lp_bound;
   const double* solution = model.bestSolution();
   if (solution == nullptr) {
-    return Fallback(warm_start, bound,
-                    "CBC found no incumbent within the time limit of " + Seconds(limit));
+    lp_bound = bound;
+    return fallback("CBC found no incumbent within the time limit of " + Seconds(limit));
   }
   BackendResult r;
   r.bound = bound;
+  r.lp_seconds = lp_seconds;
   r.keep.assign(n, 0);
   uint64_t kept = 0;
   for (uint32_t i = 0; i < n; ++i) {
@@ -294,10 +348,11 @@ BackendResult SolveWithCbc(const SummarizationProblem& problem, const Summarizer
     repair = "; its incumbent held " + std::to_string(kept) +
              " landmarks and was rounded and repaired";
   }
-  if (start_objective < Evaluate(problem, r.keep).objective) {
-    return Fallback(warm_start, bound,
-                    "CBC's incumbent" + repair + " is worse than the warm start");
+  if (incumbent_objective < Evaluate(problem, r.keep).objective) {
+    lp_bound = bound;
+    return fallback("CBC's incumbent" + repair + " is worse than its start");
   }
+  r.row_duals = std::move(duals);
   if (past_deadline) {
     r.status = SummaryStatus::kTimeLimit;
     r.message = "CBC: stopped by the time limit of " + Seconds(limit) + " (after " +

@@ -114,12 +114,19 @@ SummarizationResult Summarize(const SummarizationProblem& problem,
         b.repair_swaps = stats.coverage_swaps + stats.score_swaps;
         b.message = "the rounding heuristic's selection is within mip_gap of the Lagrangian bound; CBC not needed";
       } else {
-        b = internal::SolveWithCbc(problem, options,
-                                   options.cbc_warm_start ? std::span<const uint8_t>(start_selection)
-                                                          : std::span<const uint8_t>());
+        if (options.block_columns > 0 && problem.num_columns() > 3 * uint64_t{options.block_columns}) {
+          // The blocks start from the heuristic's selection whatever cbc_warm_start says: their
+          // budgets are its counts.
+          b = internal::SolveInBlocks(problem, options, start_selection);
+        } else {
+          b = internal::SolveWithCbc(problem, options,
+                                     options.cbc_warm_start ? std::span<const uint8_t>(start_selection)
+                                                            : std::span<const uint8_t>());
+        }
         if (b.status == SummaryStatus::kHeuristicFallback) {
-          b.keep = std::move(start_selection);
-          b.repair_swaps = stats.coverage_swaps + stats.score_swaps;
+          // CBC was given no warm start and found nothing (not even by rounding its root LP).
+          if (b.keep.empty()) b.keep = std::move(start_selection);
+          if (b.repair_swaps == 0) b.repair_swaps = stats.coverage_swaps + stats.score_swaps;
         }
       }
     } else {

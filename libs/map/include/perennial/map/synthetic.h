@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "perennial/map/map.h"
 #include "perennial/map/map_store.h"
 
 namespace perennial::map {
@@ -84,5 +85,9 @@ struct SyntheticMapCounts {
 // first, then observation sessions). Returns what was written.
 SyntheticMapCounts WriteSyntheticMap(const SyntheticMapOptions& options, MapStore* store,
                                      const WriteOptions& write_options = {});
+
+// The same sessions assembled in memory with the store's sequential ids (1, 2, ... in commit
+// order), without the SQLite round trip: for benchmarks and tests of what runs on a loaded map.
+Map SyntheticMapInMemory(const SyntheticMapOptions& options);
 
 }  // namespace perennial::map

@@ -126,4 +126,19 @@ struct RepairStats {
 std::vector<uint8_t> RoundAndRepair(const SummarizationProblem& problem,
                                     std::span<const double> priority, RepairStats* stats = nullptr);
 
+// The columns in an order along the map, for cutting the instance into spatial blocks: rows are
+// ordered by a breadth-first search over rows that share a column (from a far end of each
+// connected part, as reverse Cuthill-McKee does), and each column sits at the mean position of
+// its rows, so landmarks seen from the same vertices end up close together; columns that no row
+// sees come last. A permutation of 0..num_columns()-1. O(non-zeros + N log N).
+std::vector<uint32_t> SpatialColumnOrder(const SummarizationProblem& problem);
+
+// The block of every column when `order` (a permutation of the columns, e.g. SpatialColumnOrder)
+// is cut into runs of `block_columns`, the first cut `phase`·block_columns into the order (phase
+// in [0, 1); 0.5 puts the cuts in the middle of the blocks of phase 0); a run at either end shorter
+// than half a block joins its neighbour. Blocks are numbered 0..num_blocks-1 along the order.
+// Throws InvariantError for block_columns == 0 or a phase outside [0, 1).
+std::vector<uint32_t> SpatialBlocks(std::span<const uint32_t> order, uint32_t block_columns,
+                                    double phase, uint32_t* num_blocks);
+
 }  // namespace perennial::summarization

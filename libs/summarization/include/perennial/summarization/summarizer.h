@@ -8,13 +8,17 @@
 //    incumbent), so it returns at least that. The root LP is solved first, by Clp's dual simplex
 //    or, when coverage binds at many vertices, its barrier, and Clp stops it at the limit: then
 //    the heuristic's selection is returned (kHeuristicFallback, the message says so) with the
-//    Lagrangian bound of the interrupted LP's duals. When the LP bound proves the selection within
-//    mip_gap, it is returned as optimal without branch and cut. Otherwise branch and cut starts
-//    from the LP's optimal basis with the time that remains; CBC checks its limit between steps
+//    Lagrangian bound of the interrupted LP's duals. The LP's optimum, rounded and repaired, takes
+//    the heuristic's place when it is better (the usual case when coverage binds). When the LP
+//    bound proves that selection within mip_gap, it is returned as optimal without branch and
+//    cut. Otherwise branch and cut starts from the LP's optimal basis, with that selection as its
+//    incumbent, in the time that remains; CBC checks its limit between steps
 //    (heuristic passes, rounds of cuts, its own setup), so this part can end some seconds late
 //    (measured in bench/summarization). When CBC stops at the limit with an incumbent, that
 //    incumbent is returned with its gap. When the heuristic is already certified within mip_gap
-//    by the zero-multiplier Lagrangian bound, CBC is not called at all (certify_start).
+//    by the zero-multiplier Lagrangian bound, CBC is not called at all (certify_start). Instances
+//    of more than 3·block_columns landmarks are solved by CBC on spatial blocks instead (see
+//    SummarizerOptions::block_columns).
 //  - kIpopt: the continuous relaxation (0 ≤ x ≤ 1, ζ ≥ 0) with Ipopt's interior-point method, then
 //    RoundAndRepair from the fractional x. The bound is the Lagrangian bound of the relaxation's
 //    row multipliers, so the reported gap is a certified upper bound on the distance to the
@@ -51,7 +55,7 @@ enum class SummaryStatus {
   kOptimal,            // CBC proved optimality (within mip_gap)
   kTimeLimit,          // stopped at the time limit with an incumbent (CBC) or an iterate (Ipopt)
   kHeuristicFallback,  // CBC had no incumbent of its own (e.g. the root LP hit the time limit):
-                       // the rounding heuristic's selection
+                       // the rounding heuristic's selection (from -q, or from the root LP)
   kRounded,            // Ipopt solved the relaxation; its solution was rounded and repaired
 };
 
@@ -72,6 +76,18 @@ struct SummarizerOptions {
   // Lagrangian bound (the n best costs); when they agree within mip_gap the selection is
   // certified optimal and CBC is not run (the common case when coverage does not bind).
   bool certify_start = true;
+  // CBC on spatial blocks of about this many landmarks when the instance holds more than
+  // 3·block_columns of them (0: always the monolithic MILP). The monolithic root LP is the wall
+  // at fleet scale (Clp's barrier at b = 300: 26-27 s on 350k landmarks, where a pass over 7
+  // blocks of 50k takes 14-16 s, and 71 s on 1M, against 32 s for 20 blocks; at 120k, 2.4
+  // blocks, one pass costs what the LP does; bench/summarization/README.md). Each block's MILP, with the rest of
+  // the selection fixed and the block's kept count as its budget, is solved to its root LP and
+  // rounded, one block after the other, in passes whose cuts move by half a block, under the same
+  // time limit (decomposition.cc). The bound is the Lagrangian bound of the blocks' LP duals, a
+  // valid bound of the whole problem (at most its LP bound), so the gap is certified as for the
+  // monolithic MILP; status kOptimal when it is within mip_gap, kTimeLimit otherwise. The
+  // selection is exact (Σx = n, the slack it needs) whatever the limit.
+  uint32_t block_columns = 50000;
   // Extra CBC command-line parameters (name, value), e.g. {"preprocess", "off"}, applied after
   // the defaults to branch and cut (the root LP is solved before it, with CBC's Clp settings);
   // for experiments and benchmarks.
