@@ -92,6 +92,8 @@ nlohmann::json LocalizationJson(const localization::SortieLocalization& run) {
   nlohmann::json doc = {{"iterations", run.iterations.size()},
                         {"localized", run.localized},
                         {"relocalizations", run.relocalizations},
+                        {"verified", run.verified},
+                        {"false_localized", run.false_localized ? nlohmann::json(*run.false_localized) : nlohmann::json()},
                         {"rms_prior_m", FiniteOrNull(run.rms_prior_m)},
                         {"rms_gt_m", FiniteOrNull(run.rms_gt_m)},
                         {"r_obs", or_null(run.r_obs)},
@@ -107,7 +109,7 @@ nlohmann::json LocalizationRecords(const localization::SortieLocalization& run) 
     const localization::IterationResult& r = it.result;
     records.push_back(
         {{"frame", it.frame_index}, {"stamp_ns", r.stamp_ns}, {"localized", r.localized},
-         {"relocalization", r.relocalization}, {"status", r.status}, {"candidates", r.candidates},
+         {"relocalization", r.relocalization}, {"verified", r.verified}, {"status", r.status}, {"candidates", r.candidates},
          {"selected", r.selected}, {"matches", r.matches}, {"inliers", r.inliers},
          {"reference_inliers", r.reference_inliers ? nlohmann::json(*r.reference_inliers) : nlohmann::json()},
          {"prior_error_m", (r.prior_map_from_body.translation - r.map_from_body.translation).norm()},

@@ -8,6 +8,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <string>
 #include <nlohmann/json.hpp>
 
 #include "perennial/features/sortie_features.h"
@@ -68,6 +70,46 @@ TEST(RealData, KittiEveryOtherFrameLocalizesAtLeastAsWellAsThePeer) {
   EXPECT_EQ(again["localized"], 80);
   EXPECT_GE(again["relocalizations"].get<int>(), 1);
   EXPECT_LE(again["rms_gt_m"].get<double>(), kPeerKittiRmsM);
+}
+
+// Frames 0.4 and 0.6 s apart (every 4th and 6th odd frame: the car moves 2-5 m and accelerates
+// between them), so the constant-velocity prior is decimetres off and guided matching around it
+// can find a consistent wrong pose: at 2000 keypoints, before tracking solves were checked by a
+// second hypothesis (PoseTrackerOptions::verify_below_inlier_share), frames came back localized
+// with 18-107 inliers at 0.25-0.45 m from the truth (RMS 0.10 and 0.075 m against 0.009 m). A
+// localized frame must be right: at 1000 and 2000 keypoints the right solves on this data are
+// within 3.2 cm of the truth at every stride from 2 to 10, so 0.1 m leaves three times that and
+// is below the wrong poses this catches; none may be a false localization (> 0.5 m).
+TEST(RealData, KittiFramesSeveralMetresApartAreLocalizedRightOrNotAtAll) {
+  PERENNIAL_REQUIRE_DATA(kitti, "kitti07");
+  const fs::path dir = testing::TempDir("localization_real_kitti_strided");
+  const fs::path recording = dir / "kitti.mcap";
+  ASSERT_EQ(RunCommand(Bin() + " dataset import kitti " + ShellQuote(kitti.string()) + " --out " +
+                       ShellQuote(recording.string())).exit_code, 0);
+  for (const std::string keypoints : {"1000", "2000"}) {
+    const fs::path map = dir / ("map_" + keypoints + ".db");
+    const auto build = RunCommand(Bin() + " map build --quiet --frames ::2 --keypoints " + keypoints + " --sortie " +
+                                  ShellQuote(recording.string()) + " --out " + ShellQuote(map.string()));
+    ASSERT_EQ(build.exit_code, 0) << build.err;
+    for (const std::string frames : {"1::4", "1::6"}) {
+      const fs::path out = dir / ("run_" + keypoints + "_every_" + frames.substr(3) + ".json");
+      const auto run = RunCommand(Bin() + " localize --quiet --map " + ShellQuote(map.string()) + " --sortie " +
+                                  ShellQuote(recording.string()) + " --frames " + frames + " --keypoints " + keypoints +
+                                  " --ranking f0 --sr 1.0 --out " + ShellQuote(out.string()));
+      ASSERT_EQ(run.exit_code, 0) << run.err;
+      const json r = json::parse(run.out);
+      SCOPED_TRACE(keypoints + " keypoints, frames " + frames);
+      EXPECT_EQ(r.at("false_localized"), 0);
+      EXPECT_EQ(r.at("localized"), r.at("iterations"));
+      std::ifstream in(out);
+      const json doc = json::parse(in);  // held: a range-for over a temporary's member dangles
+      for (const json& record : doc.at("records")) {
+        if (!record.at("localized").get<bool>()) continue;
+        EXPECT_LE(record.at("gt_error_m").get<double>(), 0.1)
+            << "frame " << record.at("frame") << ": " << record.at("inliers") << " inliers";
+      }
+    }
+  }
 }
 
 TEST(RealData, EurocSecondHalfLocalizesAtLeastAsWellAsThePeer) {

@@ -189,7 +189,16 @@ TEST_F(KittiCamera, ImagesThroughTheCameraFrontEndLocalizeAsPerennialLocalize) {
   // (keep-last 1): the failed attempt's selection, when play has not received it whole by the time
   // the retry's selection is written ~6 ms later, can be replaced by it. So play's count is at
   // most the pose solver's: 80 or 81 from run to run here.
-  const int requests = kOddFrames + offline["relocalizations"].get<int>();
+  // A weak tracking solve checked by a relocalization (PoseTrackerOptions::
+  // verify_below_inlier_share) is a second request too, whichever pose won.
+  int requests = kOddFrames;
+  {
+    std::ifstream records_file(dir / "offline.json");
+    const json doc = json::parse(records_file);  // held: a range-for over a temporary's member dangles
+    for (const json& r : doc.at("records")) {
+      if (r.at("relocalization").get<bool>() || r.at("verified").get<bool>()) ++requests;
+    }
+  }
   EXPECT_EQ(solver_status["detail"]["selections"], requests);
   EXPECT_LE(online["downlink_selections"].get<int>(), requests);
   EXPECT_GT(online["downlink_selections"].get<int>(), 0);

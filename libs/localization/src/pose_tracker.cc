@@ -24,6 +24,10 @@ bool PoseTrackerOptions::Check(std::string* why) const {
     *why = "rematch_below_inlier_share must be in [0, 1]";
     return false;
   }
+  if (!(verify_below_inlier_share >= 0.0 && verify_below_inlier_share <= 1.0)) {
+    *why = "verify_below_inlier_share must be in [0, 1]";
+    return false;
+  }
   if (!solver.Check(&inner)) {
     *why = "solver: " + inner;
     return false;
@@ -117,6 +121,7 @@ void PoseTracker::Reset() {
   last_.reset();
   last_ns_.reset();
   lost_in_a_row_ = 0;
+  last_inliers_ = 0;
   began_ = false;
   feedback_request_id_ = 0;
   feedback_map_version_ = 0;
@@ -313,7 +318,10 @@ TrackerStep PoseTracker::Continue(const Selection& answer) {
       }
     }
     r.seconds = SecondsSince(start);
-    if (!r.localized && options_.relocalize_on_failure) {
+    const bool weak = r.localized && last_inliers_ > 0 &&
+                      static_cast<double>(r.inliers) < options_.verify_below_inlier_share * static_cast<double>(last_inliers_);
+    if ((!r.localized || weak) && options_.relocalize_on_failure) {
+      r.verified = weak;
       step.request = MakeRequest(RequestPurpose::kRelocalize);
       return step;
     }
@@ -351,9 +359,13 @@ TrackerStep PoseTracker::Continue(const Selection& answer) {
   again.seconds = SecondsSince(start);
   if (!open.tracked) {
     r = std::move(again);
-  } else if (again.localized) {
+  } else if (again.localized && (!r.localized || again.inliers > r.inliers)) {
+    // It replaces a failed tracking solve, or a weak one it outnumbers in inliers.
     again.seconds += r.seconds;
+    again.verified = r.verified;
     r = std::move(again);
+  } else {
+    r.seconds += again.seconds;
   }
   step.result = Finish();
   return step;
@@ -372,6 +384,9 @@ IterationResult PoseTracker::Finish() {
   open_.reset();
   if (r.localized) {
     lost_in_a_row_ = 0;
+    // Tracking solves are compared with tracking solves: a relocalization matches every landmark
+    // sent around the prior, not the selection, and keeps more inliers than tracking will.
+    if (!r.relocalization) last_inliers_ = r.inliers;
     constant_velocity_.Update(r.stamp_ns, r.map_from_body);
     last_ = r.map_from_body;
   } else {

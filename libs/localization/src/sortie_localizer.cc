@@ -49,9 +49,13 @@ SortieLocalization SummarizeIterations(std::vector<SortieIteration> iterations) 
   std::map<map::LandmarkId, uint32_t> observed;
   double prior_sq = 0.0, gt_sq = 0.0, r_obs_sum = 0.0, r_sel_sum = 0.0, seconds = 0.0;
   size_t prior_n = 0, gt_n = 0, r_obs_n = 0, r_sel_n = 0;
+  size_t false_localized = 0;
+  bool any_ground_truth = false;
   for (const SortieIteration& it : iterations) {
     const IterationResult& r = it.result;
     if (r.relocalization) ++out.relocalizations;
+    if (r.verified) ++out.verified;
+    if (it.ground_truth) any_ground_truth = true;
     seconds += r.seconds;
     if (r.localized) {
       ++out.localized;
@@ -60,8 +64,10 @@ SortieLocalization SummarizeIterations(std::vector<SortieIteration> iterations) 
         ++prior_n;
       }
       if (it.ground_truth) {
-        gt_sq += (r.map_from_body.translation - it.ground_truth->translation).squaredNorm();
+        const double error_sq = (r.map_from_body.translation - it.ground_truth->translation).squaredNorm();
+        gt_sq += error_sq;
         ++gt_n;
+        if (error_sq > kFalseLocalizationM * kFalseLocalizationM) ++false_localized;
       }
       out.estimate.poses.push_back({r.stamp_ns, r.map_from_body});
       for (const map::LandmarkId l : r.observed) ++observed[l];
@@ -69,6 +75,7 @@ SortieLocalization SummarizeIterations(std::vector<SortieIteration> iterations) 
     if (r.r_obs) { r_obs_sum += *r.r_obs; ++r_obs_n; }
     if (r.r_sel) { r_sel_sum += *r.r_sel; ++r_sel_n; }
   }
+  if (any_ground_truth) out.false_localized = false_localized;
   out.rms_prior_m = Rms(prior_sq, prior_n);
   out.rms_gt_m = Rms(gt_sq, gt_n);
   if (r_obs_n) out.r_obs = r_obs_sum / static_cast<double>(r_obs_n);

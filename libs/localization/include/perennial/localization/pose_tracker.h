@@ -74,6 +74,18 @@ struct PoseTrackerOptions {
   // probably wrong.
   uint32_t relocalize_after_lost = 3;
   bool relocalize_on_failure = true;
+  // A tracking solve that keeps fewer inliers than this share of the previous tracking solve's
+  // is checked by a second hypothesis: a relocalization around its prior (as after a failure),
+  // whose pose replaces the tracking one when it keeps more inliers. Guided matching around a
+  // wrong prior (a constant-velocity guess while the car accelerates, a frame 2-3 m on) finds a
+  // consistent wrong pose among the keypoints inside the radius: on KITTI 07 strided by 4 and 6
+  // frames such solves kept 4-11 % of the previous frame's inliers (14-32 inliers, 0.13-0.45 m
+  // off), the relocalization of the next frame 140-480, while consecutive right solves kept
+  // 52 % and more. Half is a frame seeing fewer than half the landmarks its predecessor did,
+  // which the overlap of consecutive frames does not explain; a check that was not needed costs
+  // one relocalization and changes nothing (the tracking pose keeps more inliers). Needs
+  // relocalize_on_failure; 0 turns it off.
+  double verify_below_inlier_share = 0.5;
   // Ask for every candidate too and solve the iteration with Omega(f_0, 1.0) on the same prior,
   // for r_obs (doubles the cost and the downlink; evaluation only).
   bool compute_reference = false;
@@ -105,6 +117,9 @@ struct IterationResult {
   std::vector<map::LandmarkId> observed;  // O_k, sorted, once each
   std::vector<KeypointObservation> keypoint_observations;  // the inliers themselves
   bool relocalization = false;  // solved by a relocalization (no ranking; selected = all sent)
+  // The tracking solve was weak (verify_below_inlier_share) and a relocalization checked it;
+  // relocalization says which pose won.
+  bool verified = false;
   std::optional<size_t> reference_inliers;  // |O_k| under Omega(f_0, 1.0), when computed
   std::optional<double> r_sel;
   std::optional<double> r_obs;
@@ -199,6 +214,7 @@ class PoseTracker {
   std::optional<geometry::Rigid3d> last_;  // pose of the previous iteration (refined or dead-reckoned)
   std::optional<int64_t> last_ns_;
   uint32_t lost_in_a_row_ = 0;
+  size_t last_inliers_ = 0;  // of the last localized tracking solve (0: none since Reset)
   uint64_t next_request_id_ = 1;
   bool began_ = false;  // a request was sent since construction or Reset
   // O_k of the last kTrack selection, not yet sent.
