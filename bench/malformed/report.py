@@ -84,12 +84,49 @@ def report(out, replay_status):
         if not bounded:
             problems.append(f"{name}: VmRSS grew from {first} kB (first half's peak) to {second} kB")
     rejected = {n: end[n]["samples_rejected"] - start[n]["samples_rejected"] for n in end if n in start}
+    # What a valid sample lost on the way would show: Cyclone's own drops per service (transit,
+    # resource limits), and gaps in the odometry increments (a keep-last history that overwrote
+    # an increment before the take counts nowhere else).
+    def detail_delta(key):
+        out = {}
+        for n in end:
+            if n in start:
+                d = end[n].get("detail") or {}
+                d0 = start[n].get("detail") or {}
+                if key in d:
+                    out[n] = d[key] - d0.get(key, 0)
+        return out
+    dropped = {"dds_lost": detail_delta("dds_lost"), "dds_rejected": detail_delta("dds_rejected"),
+               "odometry_gaps": {**detail_delta("gaps"), **detail_delta("odometry_gaps")}}
+    # Each play against the reference: the first pose that differs, and the pose solver's
+    # counters the play reported at its end (cumulative: the difference to the play before).
+    ref_lines = reference.splitlines()
+    per_play = []
+    previous = {}
+    for p in plays:
+        lines = open(p).read().splitlines()
+        first = next((i for i, (a, b) in enumerate(zip(lines, ref_lines)) if a != b),
+                     None if len(lines) == len(ref_lines) else min(len(lines), len(ref_lines)))
+        try:
+            ps = json.load(open(p[:-4] + ".json")).get("pose_solver", {})
+        except (OSError, ValueError):
+            ps = {}
+        # Well-formed samples the pose solver refused (kinds without "(malformed)"): a valid one
+        # refused would show here.
+        ps["refused_well_formed"] = sum(n for k, n in ps.get("rejected", {}).items() if "(malformed)" not in k)
+        counts = {k: ps.get(k, 0) - previous.get(k, 0) for k in
+                  ("odometry_gaps", "answered_from_cache", "abandoned", "frames_dropped", "begun_without_odometry",
+                   "refused_well_formed")}
+        previous = {k: ps.get(k, 0) for k in counts}
+        per_play.append({"play": p.rsplit("_", 1)[1][:-4], "first_difference": first, **counts})
     if int(replay_status) != 0:
         problems.append(f"perennial replay exited {replay_status}")
     result = {"minutes": stream["minutes"], "malformed_published": stream["written"],
               "by_topic": stream["by_topic"], "corpus_files": stream["corpus_files"],
               "rejected_by_service": rejected, "restarted": restarted,
-              "plays": len(plays), "plays_equal": equal, "memory": memory, "problems": problems}
+              "plays": len(plays), "plays_equal": equal, "dropped": dropped,
+              "differing_plays": [q for q in per_play if q["first_difference"] is not None],
+              "plays_with_odometry_gaps": sum(1 for q in per_play if q["odometry_gaps"] > 0), "memory": memory, "problems": problems}
     with open(os.path.join(out, "malformed.json"), "w") as f:
         json.dump(result, f, indent=1)
     print(json.dumps(result, indent=1))

@@ -10,19 +10,23 @@
 #   4. report.py: the services' pids unchanged (no crash: launch would have restarted one), every
 #      play equal to the reference pose for pose (no missed valid sample), VmRSS bounded, the
 #      refusals each service counted; malformed.json and rss.png.
-#   bench/malformed/run.sh [--minutes 10] [--out DIR] [--corpus DIR]
+#   bench/malformed/run.sh [--minutes 10] [--out DIR] [--corpus DIR] [--control PLAYS]
+# --control PLAYS plays the sortie PLAYS times with no malformed stream: the mesh's own
+# repeatability, against which the plays under the stream are judged.
 # Takes MINUTES + ~2 min. Exits non-zero when a service died, a play differed or VmRSS grew.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 MINUTES=10
 OUT=$ROOT/build/bench/malformed
 CORPUS=
+CONTROL=0
 while (($#)); do
   case $1 in
     --minutes) MINUTES=$2; shift 2 ;;
     --out) OUT=$2; shift 2 ;;
     --corpus) CORPUS=$2; shift 2 ;;
-    *) echo "bench/malformed/run.sh: unknown argument $1 (--minutes M, --out DIR, --corpus DIR)" >&2; exit 2 ;;
+    --control) CONTROL=$2; shift 2 ;;
+    *) echo "bench/malformed/run.sh: unknown argument $1 (--minutes M, --out DIR, --corpus DIR, --control PLAYS)" >&2; exit 2 ;;
   esac
 done
 PY=${PYTHON:-/usr/bin/python3}
@@ -41,16 +45,16 @@ trap cleanup EXIT
 echo "== the quick scenario and a map of its midday sortie" >&2
 [ -s "$OUT/sim/manifest.json" ] || "$B/perennial" simulate --scenario quick --seed 1 --quiet --out "$OUT/sim" > /dev/null
 sortie() { ls "$OUT"/sim/sortie_0"$1"_*.mcap; }
-rm -rf "$OUT/map.db" "$OUT/spool" "$OUT"/play_*.tum "$OUT"/play_*.json "$OUT/rss.csv"
+rm -rf "$OUT/map.db" "$OUT/spool" "$OUT"/play_*.tum "$OUT"/play_*.json "$OUT"/play_*.log "$OUT/rss.csv"
 "$B/perennial" map build --quiet --sortie "$(sortie 0)" --poses ground-truth --frames ::2 --out "$OUT/map.db" > /dev/null
 
 echo "== the mesh (tag $TAG)" >&2
-# The pose solver waits 10 s for a selection (default 1 s, then it solves on its cache): on a
-# machine loaded by the stream a late selection would change the poses, which is the subject of
-# the downlink's fallback (tests/mesh), not of this benchmark, whose poses must equal the
-# reference's exactly.
+# The pose solver waits 10 s for a selection (default 1 s, then it solves on its cache) and for
+# the odometry (default 1 s, then it goes on without): on a machine loaded by the stream a late
+# answer or increment would change the poses, which is the subject of the fallbacks (tests/mesh),
+# not of this benchmark, whose poses must equal the reference's exactly.
 "$B/perennial" launch "$LAUNCH" --map "$OUT/map.db" --tag "$TAG" --bin-dir "$B" --set ingest.spool="$OUT/spool" \
-  --set pose-solver-car-1.selection_timeout_ms=10000 > "$OUT/launch.jsonl" 2> "$OUT/launch.log" &
+  --set pose-solver-car-1.selection_timeout_ms=10000 --set pose-solver-car-1.input_wait_ms=10000 > "$OUT/launch.jsonl" 2> "$OUT/launch.log" &
 pids+=($!)
 "$B/perennial" status --wait 60 --launch "$LAUNCH" --tag "$TAG" > "$OUT/status_start.json"
 
@@ -60,9 +64,29 @@ record=$!
 sleep 2
 "$B/perennial" upload --sortie "$(sortie 2)" --vehicle car-1 --tag "$TAG" --quiet > "$OUT/upload.json"
 "$B/perennial" play --step --sortie "$(sortie 1)" --vehicle car-1 --tag "$TAG" --quiet \
-  --trajectory "$OUT/reference.tum" > "$OUT/reference.json"
+  --trajectory "$OUT/reference.tum" --out "$OUT/reference.iterations.json" > "$OUT/reference.json"
 sleep 1
 kill -INT $record && wait $record
+
+play() {  # play N: the sortie frame by frame, its trajectory and per-iteration records kept
+  "$B/perennial" play --step --sortie "$(sortie 1)" --vehicle car-1 --tag "$TAG" --quiet \
+    --trajectory "$OUT/play_$1.tum" --out "$OUT/play_$1.iterations.json" > "$OUT/play_$1.json" 2> "$OUT/play_$1.log" ||
+    echo "play $1 failed" >&2
+  echo "play $1 done" >&2
+}
+if ((CONTROL > 0)); then
+  echo "== control: $CONTROL plays, no malformed stream" >&2
+  rm -f "$OUT/malformed.mcap"
+  echo '{"minutes": 0, "written": 0, "by_topic": {}, "corpus_files": 0}' > "$OUT/stream.json"
+  "$PY" "$ROOT/bench/malformed/report.py" sample "$OUT/status_start.json" "$OUT/rss.csv" &
+  sampler=$!
+  pids+=($sampler)
+  for ((i = 1; i <= CONTROL; i++)); do play $i; done
+  "$B/perennial" status --listen 3 --tag "$TAG" > "$OUT/status_end.json"
+  kill $sampler 2>/dev/null || true
+  "$PY" "$ROOT/bench/malformed/report.py" report "$OUT" 0
+  exit
+fi
 
 echo "== $MINUTES minutes of malformed samples" >&2
 "$B/bench_malformed" --recording "$OUT/valid.mcap" --out "$OUT/malformed.mcap" --minutes "$MINUTES" \
@@ -81,9 +105,7 @@ replay=$!
 i=0
 while kill -0 $replay 2>/dev/null; do
   i=$((i + 1))
-  "$B/perennial" play --step --sortie "$(sortie 1)" --vehicle car-1 --tag "$TAG" --quiet \
-    --trajectory "$OUT/play_$i.tum" > "$OUT/play_$i.json" 2> "$OUT/play_$i.log" || echo "play $i failed" >&2
-  echo "play $i done" >&2
+  play $i
 done
 replay_status=0
 wait $replay || replay_status=$?

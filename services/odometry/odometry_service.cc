@@ -10,7 +10,7 @@ struct OdometryService::Io {
   Io(const dds::Participant& p, const dds::Partitions& partition)
       : wheel_topic(dds::Topic<msg::WheelOdometry>(p, dds::topics::kWheelOdometry)),
         odometry_topic(dds::Topic<msg::WheelOdometry>(p, dds::topics::kOdometry)),
-        wheel(p, wheel_topic, partition, dds::KeepLast(wheel_topic.qos(), dds::kIntegratedStreamReaderDepth)),
+        wheel(p, wheel_topic, partition),
         odometry(p, odometry_topic, partition) {}
   dds::Topic<msg::WheelOdometry> wheel_topic;
   dds::Topic<msg::WheelOdometry> odometry_topic;
@@ -40,7 +40,7 @@ std::string OdometryService::EffectiveOptions() const {
 }
 
 nlohmann::json OdometryService::Detail() const {
-  return {{"vehicle", vehicle_}, {"forwarded", forwarded_}, {"restarts", restarts_}};
+  return {{"vehicle", vehicle_}, {"forwarded", forwarded_}, {"restarts", restarts_}, {"gaps", gaps_}};
 }
 
 void OdometryService::Flush() {
@@ -63,6 +63,10 @@ void OdometryService::OnIncrement(const msg::WheelOdometry& m) {
     throw InputError("an increment starting at " + std::to_string(m.start_stamp_ns) +
                      " ns overlaps the previous one, which ended at " + std::to_string(*last_end_ns_) + " ns");
   }
+  // An increment that starts after the previous one ended: the motion between them is missing
+  // (an increment lost on the way, or the sensor's own gap), and the integration bridges it as
+  // standing still.
+  if (last_end_ns_ && m.start_stamp_ns > *last_end_ns_) ++gaps_;
   last_end_ns_ = m.header.stamp_ns;
   last_start_ns_ = m.start_stamp_ns;
   if (merged_ && (m.start_stamp_ns != merged_->header.stamp_ns ||

@@ -43,6 +43,7 @@ class OdometryService : public service::Node {
   std::optional<int64_t> last_end_ns_;
   std::optional<int64_t> last_start_ns_;
   uint64_t restarts_ = 0;
+  uint64_t gaps_ = 0;  // increments that began after the previous one ended
   std::optional<msg::WheelOdometry> merged_;
   uint64_t forwarded_ = 0;
 };

@@ -64,12 +64,20 @@ class Player {
         vehicle_link_(p, vehicle_link_topic_, partition_),
         link_(p, LinkOptions(args)) {}
 
-  // Waits until a pose solver listens and a landmark selector holds the newest map version.
-  void WaitForMesh(bool images) {
+  // Waits until a pose solver listens and a landmark selector holds the newest map version, and
+  // with `odometry` until the odometry service reads the wheel increments: they are best-effort,
+  // so the ones written before the reader matched are lost (bench/malformed saw a play's first
+  // increments lost that way while discovery was slow, and its first priors bent).
+  void WaitForMesh(bool images, bool odometry) {
     if (images) {
       link_.WaitForMesh(images_, "camera front-end");
     } else {
       link_.WaitForMesh(features_, "pose solver");
+    }
+    if (odometry && !wheel_.WaitForReaders(1, std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                                  std::chrono::duration<double>(args_.wait_s)))) {
+      throw InputError("no odometry service of vehicle " + args_.vehicle + " reads the sortie's wheel odometry (is it "
+                       "launched, with the same --tag?)");
     }
   }
 
@@ -94,8 +102,9 @@ class Player {
         fix.child_frame_id = "body";
         fix.pose.position = gt->translation;
         fix.pose.orientation = gt->rotation;
+        const std::uint64_t fixes_before = link_.FixesTaken();
         fix_.Write(fix);
-        link_.WaitForFix(fix.header.stamp_ns);
+        link_.WaitForFix(fix.header.stamp_ns, fixes_before);
       }
     }
     const Clock::time_point t0 = Clock::now();
@@ -162,6 +171,7 @@ class Player {
         selections == 0 ? 0.0 : static_cast<double>(bytes) / static_cast<double>(sortie.frames.size());
     doc["latency_ms"] = PercentilesJson(std::move(latencies_ms));
     doc["mode"] = args_.step ? "step" : "rate " + std::to_string(args_.rate);
+    doc["foreign_estimates"] = link_.foreign_estimates();
     doc["pose_solver"] = link_.PoseSolverDetail();
     return doc;
   }
@@ -201,7 +211,7 @@ void Run(const PlayArgs& args) {
   const dds::Domain domain(MeshDomainOptions(args.mesh));
   const dds::Participant participant(domain);
   Player player(participant, args);
-  player.WaitForMesh(!sortie.has_features);
+  player.WaitForMesh(!sortie.has_features, !sortie.odometry.empty());
   Progress progress("play " + sortie.path.filename().string(), sortie.frames.size(), !args.quiet);
   player.set_progress(&progress);
   player.Play(sortie);

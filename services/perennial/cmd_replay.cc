@@ -111,8 +111,9 @@ std::map<uint16_t, ReplayChannel> SelectChannels(io::McapReader& reader, const R
       throw InputError(file + ": channel " + c.topic + " was recorded with another IDL of " + type +
                        " than this build's; its bytes would not decode");
     }
-    channel.qos = Field(c, io::kQosMetadataKey);
-    if (channel.qos.empty()) channel.qos = info->qos;
+    // The class the mesh's readers have now, not the recorded one: a recording made while the
+    // odometry was a best-effort stream would not match its reliable readers.
+    channel.qos = info->qos;
     const auto partitions = nlohmann::json::parse(Field(c, kDdsPartitionsMetadataKey), nullptr, false);
     if (!partitions.is_array()) throw InputError(file + ": channel " + c.topic + " has no partitions in its metadata");
     for (const auto& p : partitions) {
@@ -271,9 +272,11 @@ void Run(const ReplayArgs& args) {
       }
     }
     if (link && c.frames && m.stamp_ns) link->FramePublished(*m.stamp_ns);
+    const bool wait_for_fix = link && args.step && c.fix;
+    const std::uint64_t fixes_before = wait_for_fix ? link->FixesTaken() : 0;
     c.writer->Write(m.data);
     ++published[c.topic];
-    if (link && args.step && c.fix) link->WaitForFix(*m.stamp_ns);
+    if (wait_for_fix) link->WaitForFix(*m.stamp_ns, fixes_before);
     if (c.frames && m.stamp_ns) {
       // A frame of several cameras is several images with one stamp: its estimate follows the last.
       const bool last_of_frame = i + 1 == messages.size() || !channels.at(messages[i + 1].channel).frames ||

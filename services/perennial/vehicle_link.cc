@@ -84,10 +84,23 @@ void VehicleLink::WaitForMesh(const dds::WriterBase& input, std::string_view lis
   }
 }
 
-void VehicleLink::WaitForFix(int64_t stamp_ns) {
+std::uint64_t VehicleLink::FixesTaken() {
   const auto deadline = Clock::now() + Seconds(options_.wait_s);
   for (;;) {
-    if (PoseSolverDetail().value("fix_stamp_ns", int64_t{0}) == stamp_ns) return;
+    const nlohmann::json detail = PoseSolverDetail();
+    if (detail.contains("fixes")) return detail.value("fixes", std::uint64_t{0});
+    if (Clock::now() >= deadline) throw InputError("no status of the pose solver of " + options_.vehicle);
+    status_.WaitForData(std::chrono::milliseconds(100));
+  }
+}
+
+void VehicleLink::WaitForFix(int64_t stamp_ns, std::uint64_t fixes_before) {
+  const auto deadline = Clock::now() + Seconds(options_.wait_s);
+  for (;;) {
+    const nlohmann::json detail = PoseSolverDetail();
+    if (detail.value("fixes", std::uint64_t{0}) > fixes_before && detail.value("fix_stamp_ns", int64_t{0}) == stamp_ns) {
+      return;
+    }
     if (Clock::now() >= deadline) throw InputError("the pose solver of " + options_.vehicle + " did not take the fix");
     status_.WaitForData(std::chrono::milliseconds(100));
   }
@@ -160,9 +173,14 @@ void VehicleLink::Collect(Clock::duration timeout) {
   for (msg::PoseEstimate& e : poses_.Take()) {
     if (e.vehicle_id != options_.vehicle) continue;
     const auto sent = published_.find(e.header.stamp_ns);
-    const double latency =
-        sent == published_.end() ? std::nan("") : std::chrono::duration<double, std::milli>(now - sent->second).count();
-    estimates_[e.header.stamp_ns] = {std::move(e), latency};
+    if (sent == published_.end()) {
+      // Not of a frame this player sent (yet): a previous play's late estimate of the same
+      // stamp (an iteration the new sortie's fix abandoned), which would let a step run go on
+      // before its own frame was solved.
+      ++foreign_estimates_;
+      continue;
+    }
+    estimates_[e.header.stamp_ns] = {std::move(e), std::chrono::duration<double, std::milli>(now - sent->second).count()};
   }
   for (const msg::LandmarkSelection& s : selections_.Take()) {
     if (s.vehicle_id != options_.vehicle) continue;

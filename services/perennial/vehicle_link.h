@@ -28,7 +28,7 @@ class VehicleLink {
   using Clock = std::chrono::steady_clock;
   struct Estimate {
     msg::PoseEstimate estimate;
-    double latency_ms = 0.0;  // from FramePublished to its arrival (NaN when not published here)
+    double latency_ms = 0.0;  // from FramePublished to its arrival
   };
 
   // Readers in the vehicle's partition (estimates, selections) and of the mesh's statuses.
@@ -40,8 +40,12 @@ class VehicleLink {
   // names who should read `input` ("pose solver", "camera front-end").
   void WaitForMesh(const dds::WriterBase& input, std::string_view listener);
   // The fix starts (or restarts) the vehicle's tracker and travels on another topic than the
-  // frames: the first frame goes out once the pose solver has it. Throws after wait_s.
-  void WaitForFix(std::int64_t stamp_ns);
+  // frames: the first frame goes out once the pose solver has it. A sortie played again sends a
+  // fix of the same stamp, which the pose solver's status already shows, so the wait is for its
+  // count of fixes to pass `fixes_before` (FixesTaken before the fix was written: it waits for
+  // the pose solver's status). Both throw after wait_s.
+  std::uint64_t FixesTaken();
+  void WaitForFix(std::int64_t stamp_ns, std::uint64_t fixes_before);
   // Waits until the pose solver reports this downlink budget (the vehicle link it announced).
   void WaitForBudget(std::uint32_t budget);
   // The frame of `stamp_ns` went out now (its latency counts from here).
@@ -58,6 +62,8 @@ class VehicleLink {
   // By the frame's stamp: the pose solver names its frames by stamp.
   const std::map<std::int64_t, Estimate>& estimates() const { return estimates_; }
   std::uint64_t selections_received() const { return selections_received_; }
+  // Estimates of the vehicle for stamps this player had not published: ignored.
+  std::uint64_t foreign_estimates() const { return foreign_estimates_; }
   std::uint64_t downlink_bytes() const { return downlink_bytes_; }
   std::uint64_t downlink_wire_bytes() const { return downlink_wire_bytes_; }
   // The newest status of the vehicle's pose solver (an empty object before one came).
@@ -81,6 +87,7 @@ class VehicleLink {
   std::map<std::int64_t, Clock::time_point> published_;
   std::map<std::int64_t, Estimate> estimates_;
   std::uint64_t selections_received_ = 0;
+  std::uint64_t foreign_estimates_ = 0;
   std::uint64_t downlink_bytes_ = 0;
   std::uint64_t downlink_wire_bytes_ = 0;
   nlohmann::json pose_solver_status_ = nlohmann::json::object();

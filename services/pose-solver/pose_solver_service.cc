@@ -43,7 +43,7 @@ struct PoseSolverService::Io {
         link_topic(p, dds::topics::kVehicleLink),
         rig(p, rig_topic, partition, dds::KeepLast(rig_topic.qos(), dds::kAnswerReaderDepth)),
         fix(p, fix_topic, partition, dds::KeepLast(fix_topic.qos(), dds::kAnswerReaderDepth)),
-        odometry(p, odometry_topic, partition, dds::KeepLast(odometry_topic.qos(), dds::kIntegratedStreamReaderDepth)),
+        odometry(p, odometry_topic, partition),
         features(p, features_topic, partition),
         selection(p, selection_topic, partition, dds::KeepLast(selection_topic.qos(), dds::kAnswerReaderDepth)),
         request(p, request_topic, partition),
@@ -136,8 +136,10 @@ nlohmann::json PoseSolverService::Detail() const {
           {"map_version", last_map_version_},
           {"sorties", sorties_},
           {"fix_stamp_ns", fix_stamp_ns_.value_or(0)},
+          {"fixes", fixes_},
           {"begun_without_odometry", begun_without_odometry_},
           {"begun_without_fix", begun_without_fix_},
+          {"odometry_gaps", odometry_gaps_},
           {"has_rig", rig_.has_value()}};
 }
 
@@ -223,8 +225,7 @@ void PoseSolverService::Restart() {
   }
   tracker_->Reset();
   began_any_ = false;
-  odometry_end_ns_.reset();
-  odometry_silent_ = false;
+  odometry_end_ns_.reset();  // odometry_silent_ stays: a vehicle without odometry has none next sortie either
   frames_.clear();
 }
 
@@ -238,7 +239,11 @@ void PoseSolverService::TryBegin() {
     const msg::FeatureFrame& frame = frames_.front();
     // The fix of a sortie is the pose at (or just before) its first frame.
     const bool fix_fits = fix_ && fix_stamp_ns_ && std::llabs(*fix_stamp_ns_ - frame.header.stamp_ns) <= 1'000'000'000;
-    const bool odometry_fits = !odometry_end_ns_ || odometry_silent_ || *odometry_end_ns_ >= frame.header.stamp_ns;
+    // Every frame after a sortie's first needs the odometry up to its stamp, including right
+    // after a restart, before this sortie's first increment came (it travels through the odometry
+    // service, the frame does not: begun without it, the prior was the last pose). A vehicle
+    // without odometry waits input_wait_ms once (Tick), and then no more while it stays silent.
+    const bool odometry_fits = odometry_silent_ || (odometry_end_ns_ && *odometry_end_ns_ >= frame.header.stamp_ns);
     const bool ready = began_any_ ? odometry_fits : fix_fits;
     if (!ready && !head_wait_over_) return;  // wait for the odometry or the fix (Tick decides)
     if (!ready) {
@@ -280,6 +285,10 @@ size_t PoseSolverService::OnSpin() {
     Restart();  // a fix starts the vehicle, again if it was running
     fix_ = geometry::Rigid3d(fix.pose.orientation, fix.pose.position);
     fix_stamp_ns_ = fix.header.stamp_ns;
+    // A player waits for this count to grow before its first frame (a replayed sortie's fix has
+    // the stamp of the previous play's), so it is published at once.
+    ++fixes_;
+    RequestStatus();
   });
   n += TakeEach(io_->odometry, "odometry", [&](const msg::WheelOdometry& m) {
     if (m.vehicle_id != options_.vehicle) throw InputError("odometry of vehicle '" + m.vehicle_id + "'");
@@ -287,6 +296,7 @@ size_t PoseSolverService::OnSpin() {
     // second leaves room for an increment that arrives after its frame was begun.
     RestartIfEarlier(m.start_stamp_ns + 1'000'000'000);
     odometry_silent_ = false;
+    if (odometry_end_ns_ && m.start_stamp_ns > *odometry_end_ns_) ++odometry_gaps_;
     if (tracker_) {
       tracker_->AddOdometry(m);
     } else {

@@ -8,8 +8,9 @@
 //   out  localization requests (the uplink, with the feedback O_{k-1}), pose estimates
 //
 // A frame is begun once the odometry covers its stamp (the prior needs the motion up to it), or
-// once it waited input_wait_ms for it in Tick (the odometry stopped or lags); a vehicle whose
-// odometry never reported does not wait. Frames are taken in order; when more than
+// once it waited input_wait_ms for it in Tick (the odometry stopped or lags, or the vehicle has
+// none: then the next frames do not wait until odometry reports again). A sortie's first frame
+// needs the fix instead. Frames are taken in order; when more than
 // max_queued_frames wait, the oldest are dropped (counted), since a late pose is worth less than
 // a current one. An open request that got no selection within selection_timeout_ms (Tick) is
 // solved against the landmarks the cache holds for its last selection (a selector that died or
@@ -92,9 +93,13 @@ class PoseSolverService : public service::Node {
   bool head_wait_over_ = false;
   bool odometry_silent_ = false;
   std::optional<int64_t> fix_stamp_ns_;
+  uint64_t fixes_ = 0;  // fixes taken
   uint64_t sorties_ = 0;
   uint64_t begun_without_odometry_ = 0;
   uint64_t begun_without_fix_ = 0;
+  // Odometry increments that began after the previous one ended: motion the prior lacks (an
+  // increment lost on the way; the integrator bridges the gap as standing still).
+  uint64_t odometry_gaps_ = 0;
   // Counters of the status.
   uint64_t frames_dropped_ = 0;
   uint64_t iterations_ = 0;

@@ -136,6 +136,20 @@ TEST(DdsQos, ProfilesSetTheDocumentedPolicies) {
   EXPECT_EQ(deadline, options.stream_deadline_ns);
   EXPECT_EQ(lifespan, options.stream_lifespan_ns);
 
+  // The odometry: as a stream, but reliable (a lost increment is not superseded) and deeper.
+  const Qos integrated = QosForProfile("integrated", options);
+  ASSERT_TRUE(dds_qget_reliability(integrated.get(), &reliability, &blocking));
+  EXPECT_EQ(reliability, DDS_RELIABILITY_RELIABLE);
+  ASSERT_TRUE(dds_qget_durability(integrated.get(), &durability));
+  EXPECT_EQ(durability, DDS_DURABILITY_VOLATILE);
+  ASSERT_TRUE(dds_qget_history(integrated.get(), &history, &depth));
+  EXPECT_EQ(history, DDS_HISTORY_KEEP_LAST);
+  EXPECT_EQ(depth, options.integrated_depth);
+  ASSERT_TRUE(dds_qget_deadline(integrated.get(), &deadline));
+  ASSERT_TRUE(dds_qget_lifespan(integrated.get(), &lifespan));
+  EXPECT_EQ(deadline, options.stream_deadline_ns);
+  EXPECT_EQ(lifespan, options.stream_lifespan_ns);
+
   const Qos state = QosForProfile("state", options);
   ASSERT_TRUE(dds_qget_reliability(state.get(), &reliability, &blocking));
   EXPECT_EQ(reliability, DDS_RELIABILITY_RELIABLE);
@@ -163,6 +177,9 @@ TEST(DdsQos, ProfilesSetTheDocumentedPolicies) {
   EXPECT_THROW(QosForProfile("latched"), InputError);
   options.stream_depth = 0;
   EXPECT_THROW(QosForProfile("stream", options), InputError);
+  options.stream_depth = 8;
+  options.integrated_depth = 0;
+  EXPECT_THROW(QosForProfile("integrated", options), InputError);
 }
 
 }  // namespace

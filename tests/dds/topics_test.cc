@@ -238,10 +238,11 @@ TEST_F(TwoDomains, AnInvalidMeshSampleIsCountedAndSkipped) {
   ExpectRejectedAndSkipped(lost, ex::ExamplePoseEstimate(), "PoseEstimate: solve_seconds");
 }
 
-// A faulty writer's sample, which the reader refuses, must not displace another writer's valid
-// answer of the same instance before it is taken: with the state class's keep-last 1 it does
-// (bench/malformed found plays that waited a whole selection timeout for a selection that had
-// been delivered), so the readers of per-frame answers keep kAnswerReaderDepth (qos.h).
+// A faulty writer's malformed sample must not displace another writer's valid answer of the
+// same instance before it is taken. In a reader's history it did, at the state class's keep-last
+// 1 (bench/malformed found plays that waited a whole selection timeout for a selection that had
+// been delivered); a typed reader now admits only what it converts, so the refused sample takes
+// no place in the history and even keep-last 1 keeps the answer. The refusal is still counted.
 TEST_F(TwoDomains, AFaultyWritersSampleDoesNotDisplaceAValidAnswer) {
   const std::string name = UniqueTopic("Answer");
   Topic<msg::LandmarkSelection> topic_a(a_, name, "state", testing::PatientQos());
@@ -276,8 +277,13 @@ TEST_F(TwoDomains, AFaultyWritersSampleDoesNotDisplaceAValidAnswer) {
   EXPECT_TRUE(kept[0] == good);
   EXPECT_EQ(deep_stats.rejected, 1u);
   TakeStats shallow_stats;
-  EXPECT_TRUE(take_both(shallow, &shallow_stats).empty()) << "keep-last 1 should have lost the answer";
+  const std::vector<msg::LandmarkSelection> kept_at_depth_1 = take_both(shallow, &shallow_stats);
+  ASSERT_EQ(kept_at_depth_1.size(), 1u) << "the malformed sample displaced the answer at keep-last 1";
+  EXPECT_TRUE(kept_at_depth_1[0] == good);
   EXPECT_EQ(shallow_stats.rejected, 1u);
+  // Refused by the admission, so not lost (Cyclone counts what a topic filter drops as lost).
+  EXPECT_EQ(shallow.DroppedByDds().lost, 0u);
+  EXPECT_EQ(deep.DroppedByDds().lost, 0u);
 }
 
 }  // namespace

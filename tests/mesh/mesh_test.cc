@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -150,6 +151,38 @@ TEST_F(Mesh, OnlineStepEqualsOffline) {
   EXPECT_LE(online["downlink_selections"].get<int>(), offline["iterations"].get<int>());
   EXPECT_GT(online["downlink_selections"].get<int>(), 0);
   EXPECT_GT(online["latency_ms"]["p50"].get<double>(), 0.0);
+}
+
+// A sortie played again sends a fix of the same stamp as the play before, which the pose solver's
+// status already showed: play took that for the new fix and sent frames the old fix then began,
+// until the new one arrived and restarted the tracker in the middle of the play (bench/malformed's
+// control: 8 of 76 plays parted from the first, one in twenty lost a frame). Each play now waits
+// for the pose solver's count of fixes, and ignores estimates of frames it did not send, so every
+// play is the first one again, bit for bit.
+TEST_F(Mesh, ASortiePlayedAgainAndAgainLocalizesTheSameEachTime) {
+  StartMesh();
+  const fs::path sortie = Sortie("sortie_01");
+  constexpr int kPlays = 4;
+  std::vector<std::string> trajectories;
+  for (int i = 0; i < kPlays; ++i) {
+    const fs::path tum = run_ / ("play_" + std::to_string(i) + ".tum");
+    const nlohmann::json played = Json(Play(sortie, "--step --trajectory " + ShellQuote(tum.string())), "play");
+    EXPECT_EQ(played["estimates"], played["frames"]) << "play " << i;
+    EXPECT_EQ(played["foreign_estimates"], 0) << "play " << i;
+    std::ifstream in(tum);
+    trajectories.emplace_back(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    ASSERT_FALSE(trajectories.back().empty());
+    EXPECT_EQ(trajectories.back(), trajectories.front()) << "play " << i << " parted from the first";
+  }
+  nlohmann::json solver;
+  for (int attempt = 0; attempt < 10; ++attempt) {  // statuses every 0.2 s: the newest may lag
+    solver = Details().value("pose-solver-car-1", nlohmann::json::object());
+    if (solver.value("fixes", 0) == kPlays) break;
+  }
+  EXPECT_EQ(solver.value("fixes", 0), kPlays);
+  EXPECT_EQ(solver.value("sorties", 0), kPlays);
+  EXPECT_EQ(solver.value("abandoned", -1), 0) << "a fix restarted the tracker in the middle of a play";
+  EXPECT_EQ(solver.value("odometry_gaps", -1), 0);
 }
 
 // In real time nothing waits for the pose solver: a late selection or a frame dropped from the

@@ -12,6 +12,7 @@ bool QosProfileOptions::Check(std::string* why) const {
   if (stream_depth < 1) return fail("stream_depth must be at least 1");
   if (stream_deadline_ns <= 0) return fail("stream_deadline_ns must be positive");
   if (stream_lifespan_ns <= 0) return fail("stream_lifespan_ns must be positive");
+  if (integrated_depth < 1) return fail("integrated_depth must be at least 1");
   if (queue_max_samples < 1) return fail("queue_max_samples must be at least 1");
   if (queue_max_blocking_ns < 0) return fail("queue_max_blocking_ns must not be negative");
   if (state_max_blocking_ns < 0) return fail("state_max_blocking_ns must not be negative");
@@ -34,7 +35,9 @@ Qos KeepLast(const Qos& base, std::int32_t depth) {
   return qos;
 }
 
-std::vector<std::string_view> QosProfileNames() { return {kStreamQos, kStateQos, kQueueQos}; }
+std::vector<std::string_view> QosProfileNames() {
+  return {kStreamQos, kIntegratedQos, kStateQos, kQueueQos};
+}
 
 Qos QosForProfile(std::string_view profile, const QosProfileOptions& options) {
   std::string why;
@@ -44,6 +47,12 @@ Qos QosForProfile(std::string_view profile, const QosProfileOptions& options) {
   if (profile == kStreamQos) {
     dds_qset_reliability(q, DDS_RELIABILITY_BEST_EFFORT, 0);
     dds_qset_history(q, DDS_HISTORY_KEEP_LAST, options.stream_depth);
+    dds_qset_durability(q, DDS_DURABILITY_VOLATILE);
+    dds_qset_deadline(q, options.stream_deadline_ns);
+    dds_qset_lifespan(q, options.stream_lifespan_ns);
+  } else if (profile == kIntegratedQos) {
+    dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, options.state_max_blocking_ns);
+    dds_qset_history(q, DDS_HISTORY_KEEP_LAST, options.integrated_depth);
     dds_qset_durability(q, DDS_DURABILITY_VOLATILE);
     dds_qset_deadline(q, options.stream_deadline_ns);
     dds_qset_lifespan(q, options.stream_lifespan_ns);
@@ -60,7 +69,7 @@ Qos QosForProfile(std::string_view profile, const QosProfileOptions& options) {
                              options.queue_max_samples);
   } else {
     throw InputError("QoS profile '" + std::string(profile) +
-                     "' is not one of stream, state, queue");
+                     "' is not one of stream, integrated, state, queue");
   }
   return qos;
 }

@@ -75,11 +75,41 @@ dds_entity_t ParentOf(const Participant& participant, const Entity& group) {
 ReaderBase::ReaderBase(const Participant& participant, dds_entity_t topic,
                        const std::string& topic_name, bool per_vehicle, const Qos& qos,
                        const Partitions& partitions)
-    : subscriber_(
+    : ReaderBase(participant, Filtered{}, topic, topic_name, per_vehicle, qos, partitions) {}
+
+ReaderBase::ReaderBase(const Participant& participant, const Admission& admission,
+                       const std::string& topic_name, bool per_vehicle, const Qos& qos,
+                       const Partitions& partitions)
+    : ReaderBase(participant, MakeFiltered(participant, admission, topic_name), 0, topic_name,
+                 per_vehicle, qos, partitions) {}
+
+ReaderBase::Filtered ReaderBase::MakeFiltered(const Participant& participant,
+                                              const Admission& admission,
+                                              const std::string& topic_name) {
+  Filtered f{std::make_unique<Refusals>(),
+             Entity(DdsCheck(dds_create_topic(participant.handle(), admission.descriptor,
+                                              topic_name.c_str(), admission.topic_qos->get(), nullptr),
+                             "dds_create_topic(" + topic_name + ")"))};
+  dds_topic_filter filter{};
+  filter.mode = DDS_TOPIC_FILTER_SAMPLE_ARG;
+  filter.f.sample_arg = admission.accept;
+  filter.arg = f.refusals.get();
+  DdsCheck(dds_set_topic_filter_extended(f.topic.handle(), &filter),
+           "dds_set_topic_filter_extended(" + topic_name + ")");
+  return f;
+}
+
+ReaderBase::ReaderBase(const Participant& participant, Filtered filtered, dds_entity_t topic,
+                       const std::string& topic_name, bool per_vehicle, const Qos& qos,
+                       const Partitions& partitions)
+    : refusals_(std::move(filtered.refusals)),
+      filtered_topic_(std::move(filtered.topic)),
+      subscriber_(
           PartitionGroup(participant, topic_name, per_vehicle, partitions, /*publisher=*/false)),
-      reader_(
-          DdsCheck(dds_create_reader(ParentOf(participant, subscriber_), topic, qos.get(), nullptr),
-                   "dds_create_reader(" + topic_name + ")")),
+      reader_(DdsCheck(dds_create_reader(ParentOf(participant, subscriber_),
+                                         filtered_topic_ ? filtered_topic_.handle() : topic,
+                                         qos.get(), nullptr),
+                       "dds_create_reader(" + topic_name + ")")),
       condition_(DdsCheck(dds_create_readcondition(reader_.handle(), DDS_NOT_READ_SAMPLE_STATE |
                                                                          DDS_ANY_VIEW_STATE |
                                                                          DDS_ANY_INSTANCE_STATE),
@@ -87,6 +117,26 @@ ReaderBase::ReaderBase(const Participant& participant, dds_entity_t topic,
       waitset_(DdsCheck(dds_create_waitset(participant.handle()), "dds_create_waitset")) {
   DdsCheck(dds_waitset_attach(waitset_.handle(), condition_.handle(), condition_.handle()),
            "dds_waitset_attach(" + topic_name + ")");
+}
+
+void Refusals::Add(const char* why) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  ++total_;
+  if (count_++ == 0) first_error_ = why;
+}
+
+std::uint64_t Refusals::total() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return total_;
+}
+
+void Refusals::DrainInto(TakeStats* stats) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  if (count_ == 0) return;
+  if (stats->rejected == 0) stats->first_error = first_error_;
+  stats->rejected += count_;
+  count_ = 0;
+  first_error_.clear();
 }
 
 bool ReaderBase::WaitForData(std::chrono::nanoseconds timeout) const {
@@ -101,6 +151,18 @@ std::uint32_t ReaderBase::MatchedWriters() const {
   DdsCheck(dds_get_subscription_matched_status(reader_.handle(), &status),
            "dds_get_subscription_matched_status");
   return status.current_count;
+}
+
+ReaderBase::Losses ReaderBase::DroppedByDds() const {
+  dds_sample_lost_status_t lost;
+  DdsCheck(dds_get_sample_lost_status(reader_.handle(), &lost), "dds_get_sample_lost_status");
+  dds_sample_rejected_status_t rejected;
+  DdsCheck(dds_get_sample_rejected_status(reader_.handle(), &rejected),
+           "dds_get_sample_rejected_status");
+  const std::uint64_t refused = refusals_ ? refusals_->total() : 0;
+  const auto lost_count = static_cast<std::uint64_t>(lost.total_count);
+  return {lost_count > refused ? lost_count - refused : 0,
+          static_cast<std::uint64_t>(rejected.total_count)};
 }
 
 bool ReaderBase::WaitForWriters(std::uint32_t count, std::chrono::nanoseconds timeout) const {

@@ -131,6 +131,7 @@ void Node::CountError(const std::string& why) {
 }
 
 void Node::PublishStatus(int64_t stamp_ns) {
+  status_requested_ = false;
   msg::ServiceStatus s;
   s.header.stamp_ns = stamp_ns;
   s.name = name_;
@@ -147,6 +148,15 @@ void Node::PublishStatus(int64_t stamp_ns) {
   nlohmann::json rejected = nlohmann::json::object();
   for (const auto& [what, n] : rejected_by_kind_) rejected[what] = n;
   detail["rejected"] = rejected;
+  // What Cyclone dropped before the service saw it (DroppedByDds), over the watched readers.
+  dds::ReaderBase::Losses dropped;
+  for (const dds::ReaderBase* reader : readers_) {
+    const dds::ReaderBase::Losses r = reader->DroppedByDds();
+    dropped.lost += r.lost;
+    dropped.rejected += r.rejected;
+  }
+  detail["dds_lost"] = dropped.lost;
+  detail["dds_rejected"] = dropped.rejected;
   s.detail_json = detail.dump();
   try {
     status_->writer.Write(s);

@@ -145,7 +145,7 @@ int ServiceMain(int argc, char** argv, std::string_view kind, const NodeFactory&
       }
       const int64_t now = SteadyNs();
       node->Tick(now);
-      if (now >= next_status) {
+      if (now >= next_status || node->status_requested()) {
         node->PublishStatus(now);
         next_status = now + period_ns;
       }

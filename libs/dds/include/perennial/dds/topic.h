@@ -19,6 +19,9 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <exception>
+#include <memory>
+#include <mutex>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -93,6 +96,23 @@ struct TakeStats {
   std::string first_error;
 };
 
+// A typed reader's admission check: samples its conversion refuses are counted here by the
+// topic filter, in Cyclone's delivery path, and never enter the reader's history.
+class Refusals {
+ public:
+  void Add(const char* why);
+  // Moves the count (and the first error, when `stats` has none yet) into `stats`.
+  void DrainInto(TakeStats* stats);
+  // Every refusal since the reader was made.
+  std::uint64_t total();
+
+ private:
+  std::mutex mutex_;
+  std::size_t count_ = 0;
+  std::uint64_t total_ = 0;
+  std::string first_error_;
+};
+
 // The untyped part of a reader.
 class ReaderBase {
  public:
@@ -101,6 +121,17 @@ class ReaderBase {
   // Waits at most `timeout` until at least `count` writers match; returns whether they did.
   bool WaitForWriters(std::uint32_t count, std::chrono::nanoseconds timeout) const;
   std::uint32_t MatchedWriters() const;
+  // Samples Cyclone dropped before any take, since the reader was made: `lost` in transit (a
+  // best-effort sample whose fragments did not all arrive, a gap in a writer's sequence; Cyclone
+  // counts the samples a topic filter drops as lost too, so the admission's refusals, which are
+  // counted as rejected, are left out) and `rejected` for the reader's resource limits. A keep-last history that overwrites a sample
+  // not yet taken counts in neither: a stream that must not lose samples shows that as a gap of
+  // its own (the odometry increments' stamps).
+  struct Losses {
+    std::uint64_t lost = 0;
+    std::uint64_t rejected = 0;
+  };
+  Losses DroppedByDds() const;
 
   // Takes up to `max` samples as the serialized bytes Cyclone received (CDR with encapsulation
   // header, exactly what perennial::msg::Encode produces for the same sample): the recorder's
@@ -116,6 +147,24 @@ class ReaderBase {
   // Throws InvariantError for a per-vehicle topic without partitions.
   ReaderBase(const Participant& participant, dds_entity_t topic, const std::string& topic_name,
              bool per_vehicle, const Qos& qos, const Partitions& partitions);
+
+  // A reader that admits only the samples `accept` takes (called with the C sample and
+  // `refusals`, from Cyclone's delivery threads): it reads through a topic entity of its own,
+  // made from `descriptor` with `topic_qos`, carrying the filter (Cyclone filters per topic
+  // entity, before a sample is stored: a refused sample takes no place in the history).
+  using AcceptFn = bool (*)(const void* sample, void* refusals);
+  struct Admission {
+    const dds_topic_descriptor_t* descriptor = nullptr;
+    const Qos* topic_qos = nullptr;
+    AcceptFn accept = nullptr;
+  };
+  ReaderBase(const Participant& participant, const Admission& admission,
+             const std::string& topic_name, bool per_vehicle, const Qos& qos,
+             const Partitions& partitions);
+  // What the admission refused since the last call (nothing for a reader without one).
+  void DrainRefusals(TakeStats* stats) {
+    if (refusals_) refusals_->DrainInto(stats);
+  }
 
   // dds_take / dds_read with a loan into `samples`; returns the count. The caller converts and
   // then calls ReturnLoan (Loan does both in order).
@@ -137,6 +186,22 @@ class ReaderBase {
   };
 
  private:
+  // An admission's counter (its address is the filter's argument, so it stays put when the
+  // reader moves) and the topic entity that carries the filter; empty without one.
+  struct Filtered {
+    std::unique_ptr<Refusals> refusals;
+    Entity topic;
+  };
+  static Filtered MakeFiltered(const Participant& participant, const Admission& admission,
+                               const std::string& topic_name);
+  // Reads `filtered.topic` when it has one, else `topic`.
+  ReaderBase(const Participant& participant, Filtered filtered, dds_entity_t topic,
+             const std::string& topic_name, bool per_vehicle, const Qos& qos,
+             const Partitions& partitions);
+
+  // The filtered topic must outlive the reader (members are destroyed in reverse order).
+  std::unique_ptr<Refusals> refusals_;
+  Entity filtered_topic_;
   Entity subscriber_;  // only with partitions; before reader_, which it owns
   Entity reader_;
   Entity condition_;
@@ -156,10 +221,14 @@ class Reader : public ReaderBase {
   // In `partitions` (wildcards allowed).
   Reader(const Participant& participant, const Topic<T>& topic, const Partitions& partitions)
       : Reader(participant, topic, partitions, topic.qos()) {}
+  // Every typed reader admits only the samples FromC takes: a malformed sample (another
+  // implementation's, a faulty or hostile writer's) is counted as rejected at the next Take and
+  // never displaces a valid sample of a keep-last history (bench/malformed found plays that
+  // lost a valid selection, estimate or frame that way).
   Reader(const Participant& participant, const Topic<T>& topic, const Partitions& partitions,
          const Qos& qos)
-      : ReaderBase(participant, topic.handle(), topic.name(), topic.per_vehicle(), qos,
-                   partitions) {}
+      : ReaderBase(participant, Admission{TopicTraits<T>::Descriptor(), &topic.qos(), &Accept},
+                   topic.name(), topic.per_vehicle(), qos, partitions) {}
 
   // Removes up to `max` samples from the reader.
   std::vector<T> Take(std::size_t max = 64, TakeStats* stats = nullptr) {
@@ -171,9 +240,23 @@ class Reader : public ReaderBase {
   }
 
  private:
+  // The admission (Cyclone calls it with a sample it deserialized; it must not throw).
+  static bool Accept(const void* sample, void* refusals) {
+    try {
+      (void)TopicTraits<T>::FromC(*static_cast<const CType*>(sample));
+      return true;
+    } catch (const std::exception& e) {
+      static_cast<Refusals*>(refusals)->Add(e.what());
+    } catch (...) {
+      static_cast<Refusals*>(refusals)->Add("an exception that is not a std::exception");
+    }
+    return false;
+  }
+
   std::vector<T> Collect(std::size_t max, bool take, TakeStats* stats) {
     TakeStats local;
     TakeStats& s = stats != nullptr ? *stats : local;
+    DrainRefusals(&s);
     std::vector<T> out;
     const Loan loan(handle(), max, take);
     out.reserve(loan.size());

@@ -10,6 +10,8 @@
 //   stream  high-rate vehicle streams (camera rate or faster): best-effort, keep-last; a lost
 //           sample is superseded by the next one within a frame, a late one is worse than none
 //           (lifespan), and a silent stream is noticed (deadline).
+//   integrated  a stream whose reader sums its samples (odometry): as stream, but reliable and
+//           deeper, since a lost sample is not superseded by the next.
 //   state   what has a newest value per key, reliably: latched descriptions and versions that a
 //           late joiner must see (transient-local), and per-vehicle exchanges where only the
 //           newest sample matters, so a slow link or reader never works through a backlog
@@ -61,12 +63,14 @@ inline constexpr TopicSpec<msg::PoseEstimate> kPoseEstimate{"perennial/localizat
 // worthless.
 inline constexpr TopicSpec<msg::FeatureFrame> kFeatures{"perennial/vehicle/features", kStreamQos,
                                                         true};
-// The odometry service's pose increments with covariance (the pose solver's prior). stream.
-inline constexpr TopicSpec<msg::WheelOdometry> kOdometry{"perennial/vehicle/odometry", kStreamQos,
-                                                         true};
-// The wheel sensor's increments, the odometry service's input. stream.
+// The odometry service's pose increments with covariance (the pose solver's prior). integrated:
+// the prior is their sum, so each must arrive (bench/malformed lost a best-effort increment to a
+// loaded loopback in one play of ~80, and that frame's prior went without it).
+inline constexpr TopicSpec<msg::WheelOdometry> kOdometry{"perennial/vehicle/odometry",
+                                                         kIntegratedQos, true};
+// The wheel sensor's increments, the odometry service's input. integrated, as the odometry.
 inline constexpr TopicSpec<msg::WheelOdometry> kWheelOdometry{"perennial/vehicle/wheel_odometry",
-                                                              kStreamQos, true};
+                                                              kIntegratedQos, true};
 // Inertial measurements. stream.
 inline constexpr TopicSpec<msg::Imu> kImu{"perennial/vehicle/imu", kStreamQos, true};
 // Camera images (keyed by vehicle and camera). stream: the largest samples of the mesh; a

@@ -65,6 +65,9 @@ class Node {
 
   // Publishes the status (latched, and the writer asserts liveliness) with this stamp.
   void PublishStatus(int64_t stamp_ns);
+  // The service changed something a peer waits to see in its status (RequestStatus): the runner
+  // publishes at once instead of at the next period.
+  bool status_requested() const { return status_requested_; }
 
   // The options in effect after Configure, as YAML (printed at start).
   virtual std::string EffectiveOptions() const = 0;
@@ -92,6 +95,7 @@ class Node {
   void Watch(const dds::ReaderBase& reader) { readers_.push_back(&reader); }
   void CountIn(uint64_t n = 1) { counters_.samples_in += n; }
   void CountOut(uint64_t n = 1) { counters_.samples_out += n; }
+  void RequestStatus() { status_requested_ = true; }
   // A refused sample: counted, and logged on stderr the first time `what` occurs.
   void Reject(std::string_view what, const std::string& why);
   // A failure of the service's own work (not the input's fault): counted and logged.
@@ -107,8 +111,11 @@ class Node {
       dds::TakeStats stats;
       std::vector<T> samples = reader.Take(64, &stats);
       if (stats.rejected > 0) {
+        // Malformed (the reader's admission refused it) apart from well-formed but refused by
+        // `handle`: a valid-looking sample the service refused is the one to look into.
         counters_.samples_in += stats.rejected;
-        for (size_t i = 0; i < stats.rejected; ++i) Reject(what, "does not validate: " + stats.first_error);
+        const std::string kind = std::string(what) + " (malformed)";
+        for (size_t i = 0; i < stats.rejected; ++i) Reject(kind, "does not validate: " + stats.first_error);
       }
       if (samples.empty() && stats.rejected == 0 && stats.invalid == 0) break;
       for (T& sample : samples) {
@@ -130,6 +137,7 @@ class Node {
   const dds::Participant& participant_;
   LifecycleState state_ = LifecycleState::kUnconfigured;
   Counters counters_;
+  bool status_requested_ = false;
   std::map<std::string, uint64_t, std::less<>> rejected_by_kind_;
   std::vector<const dds::ReaderBase*> readers_;
   struct StatusWriter;
