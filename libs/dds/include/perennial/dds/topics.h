@@ -64,8 +64,8 @@ inline constexpr TopicSpec<msg::PoseEstimate> kPoseEstimate{"perennial/localizat
 inline constexpr TopicSpec<msg::FeatureFrame> kFeatures{"perennial/vehicle/features", kStreamQos,
                                                         true};
 // The odometry service's pose increments with covariance (the pose solver's prior). integrated:
-// the prior is their sum, so each must arrive (bench/malformed lost a best-effort increment to a
-// loaded loopback in one play of ~80, and that frame's prior went without it).
+// the prior is their sum, so each must arrive (best-effort, bench/malformed lost increments to a
+// loaded loopback in 2 to 3 plays of ~200, and those frames waited for them in vain).
 inline constexpr TopicSpec<msg::WheelOdometry> kOdometry{"perennial/vehicle/odometry",
                                                          kIntegratedQos, true};
 // The wheel sensor's increments, the odometry service's input. integrated, as the odometry.
