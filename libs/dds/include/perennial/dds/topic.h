@@ -124,9 +124,9 @@ class ReaderBase {
   // Samples Cyclone dropped before any take, since the reader was made: `lost` in transit (a
   // best-effort sample whose fragments did not all arrive, a gap in a writer's sequence; Cyclone
   // counts the samples a topic filter drops as lost too, so the admission's refusals, which are
-  // counted as rejected, are left out) and `rejected` for the reader's resource limits. A keep-last history that overwrites a sample
-  // not yet taken counts in neither: a stream that must not lose samples shows that as a gap of
-  // its own (the odometry increments' stamps).
+  // counted as rejected, are left out) and `rejected` for the reader's resource limits. A
+  // keep-last history that overwrites a sample not yet taken counts in neither: a stream that
+  // must not lose samples shows that as a gap of its own (the odometry increments' stamps).
   struct Losses {
     std::uint64_t lost = 0;
     std::uint64_t rejected = 0;
