@@ -16,6 +16,7 @@ PACKAGES=(
   libyaml-cpp-dev libcli11-dev libspdlog-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   clang libfuzzer-14-dev
+  iproute2 openssl
   python3 python3-numpy python3-matplotlib
   nodejs npm
 )

@@ -16,6 +16,12 @@ services:
   - name: odometry-car-1
     service: odometry
     options: {vehicle: car-1}
+  # selection_timeout_ms: how long a request waits for its answer before the frame is solved on
+  # the cache (or, with an empty cache, lost). A cold cache's first selection is the largest
+  # answer, 80-160 kB (bench/downlink); over a 1 Mbit/s downlink that alone is 0.6-1.3 s, plus a
+  # new selection writer's discovery, so the loopback default of 1 s would lose a sortie's first
+  # frame on every such link (deploy/two-host.sh measured it). Later answers are deltas of a few kB;
+  # after a fallback the pose solver waits only degraded_timeout_ms for them.
   - name: pose-solver-car-1
     service: pose-solver
-    options: {vehicle: car-1}
+    options: {vehicle: car-1, selection_timeout_ms: 3000}

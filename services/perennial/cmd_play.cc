@@ -3,6 +3,7 @@
 // reports them, plus the downlink and the latency.
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <fstream>
 #include <map>
 #include <memory>
@@ -38,10 +39,11 @@ struct PlayArgs {
   std::string out;
   std::string trajectory;
   bool quiet = false;
+  bool no_downlink_tap = false;
 };
 
 VehicleLinkOptions LinkOptions(const PlayArgs& args) {
-  return {args.vehicle, args.wait_s, args.timeout_s, args.ranking, args.sr};
+  return {args.vehicle, args.wait_s, args.timeout_s, args.ranking, args.sr, !args.no_downlink_tap};
 }
 
 // The vehicle's sensors for one sortie, through the link to the mesh.
@@ -137,6 +139,7 @@ class Player {
       if (progress_) progress_->Advance();
     }
     link_.CollectRemaining(sortie.frames.size(), std::chrono::seconds(2));
+    link_.SettleDownlink(link_.estimates().size());
     duration_s_ = 1e-9 * static_cast<double>(sortie.frames.back().stamp_ns - stamp0) +
                   1.0 / std::max(1e-3, sortie.rig_message.cameras.front().rate_hz);
   }
@@ -163,6 +166,7 @@ class Player {
     doc["iterations"] = sortie.frames.size();  // a frame without an estimate is an iteration lost
     doc["estimates"] = run_.iterations.size();
     doc["downlink_selections"] = selections;
+    doc["downlink_counted_by"] = link_.downlink_counted_by();
     if (args_.downlink_budget >= 0) doc["downlink_budget"] = args_.downlink_budget;
     doc["downlink_bytes"] = bytes;
     doc["downlink_wire_bytes"] = link_.downlink_wire_bytes();
@@ -211,12 +215,16 @@ void Run(const PlayArgs& args) {
   const dds::Domain domain(MeshDomainOptions(args.mesh));
   const dds::Participant participant(domain);
   Player player(participant, args);
+  const auto wait_begin = std::chrono::steady_clock::now();
   player.WaitForMesh(!sortie.has_features, !sortie.odometry.empty());
+  const double mesh_wait_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wait_begin).count();
+  if (!args.quiet) std::fprintf(stderr, "play: the mesh is ready after %.1f s\n", mesh_wait_s);
   Progress progress("play " + sortie.path.filename().string(), sortie.frames.size(), !args.quiet);
   player.set_progress(&progress);
   player.Play(sortie);
   progress.Finish();
-  const nlohmann::json result = player.Report(sortie);
+  nlohmann::json result = player.Report(sortie);
+  result["mesh_wait_s"] = mesh_wait_s;  // until the player, the pose solver and a selector found each other
   if (!args.trajectory.empty()) eval::WriteTumTrajectory(std::filesystem::path(args.trajectory), player.run().estimate);
   if (!args.out.empty()) {
     nlohmann::json doc = result;
@@ -250,6 +258,9 @@ void RegisterPlayCommands(CLI::App& app) {
       ->check(CLI::Range(int64_t{0}, int64_t{UINT32_MAX}));
   cmd->add_option("--out", args->out, "Write the result with per-iteration records to this JSON file");
   cmd->add_option("--trajectory", args->trajectory, "Write the estimated trajectory (TUM) to this file");
+  cmd->add_flag("--no-downlink-tap", args->no_downlink_tap,
+                "Count the downlink with the pose solver's status, not a reader of this process (on a link with "
+                "unicast discovery a second reader on the vehicle doubles what the downlink carries)");
   cmd->add_flag("--quiet", args->quiet, "No progress on stderr");
   cmd->callback([args] { Run(*args); });
 }

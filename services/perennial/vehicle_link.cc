@@ -52,9 +52,10 @@ VehicleLink::VehicleLink(const dds::Participant& p, VehicleLinkOptions options)
       status_topic_(p, dds::topics::kServiceStatus),
       version_topic_(p, dds::topics::kMapVersion),
       poses_(p, pose_topic_, partition_),
-      selections_(p, selection_topic_, partition_, CountingQos(selection_topic_.qos())),
       status_(p, status_topic_),
-      versions_(p, version_topic_) {}
+      versions_(p, version_topic_) {
+  if (options_.tap_downlink) selections_.emplace(p, selection_topic_, partition_, CountingQos(selection_topic_.qos()));
+}
 
 void VehicleLink::WaitForMesh(const dds::WriterBase& input, std::string_view listener) {
   const auto deadline = Clock::now() + Seconds(options_.wait_s);
@@ -65,18 +66,29 @@ void VehicleLink::WaitForMesh(const dds::WriterBase& input, std::string_view lis
   }
   if (!poses_.WaitForWriters(1, left())) throw InputError("no pose solver of vehicle " + options_.vehicle + " publishes");
   uint64_t version = 0;
+  bool selector = false;
   for (;;) {
     for (const msg::MapVersion& v : versions_.Read()) version = std::max(version, v.version);
     for (const msg::ServiceStatus& s : status_.Read()) {
-      if (s.service != "landmark-selector" || s.state != msg::LifecycleState::kActive) continue;
+      if (selector || s.service != "landmark-selector" || s.state != msg::LifecycleState::kActive) continue;
       const auto detail = nlohmann::json::parse(s.detail_json, nullptr, false);
       if (detail.is_discarded()) continue;
       if (version > 0 && detail.value("map_version", uint64_t{0}) == version) {
         CheckRanking(detail);
-        return;
+        selector = true;
       }
     }
+    // Seeing the selector is not enough across a link: the pose solver's request writer must
+    // have matched a selector's reader (its first request would be lost otherwise). The selector
+    // makes a vehicle's selection writer at its first request; the selection topic's durability
+    // hands the answer to a reader that matches after it was written.
+    const nlohmann::json solver = PoseSolverDetail();
+    if (selector && solver.value("requests_matched", 0) > 0) return;
     if (left().count() <= 0) {
+      if (selector) {
+        throw InputError("the pose solver of " + options_.vehicle + " has not matched a landmark selector within " +
+                         std::to_string(options_.wait_s) + " s");
+      }
       throw InputError("no landmark selector holds the map's version " + std::to_string(version) + " within " +
                        std::to_string(options_.wait_s) + " s");
     }
@@ -99,6 +111,7 @@ void VehicleLink::WaitForFix(int64_t stamp_ns, std::uint64_t fixes_before) {
   for (;;) {
     const nlohmann::json detail = PoseSolverDetail();
     if (detail.value("fixes", std::uint64_t{0}) > fixes_before && detail.value("fix_stamp_ns", int64_t{0}) == stamp_ns) {
+      at_fix_ = detail;
       return;
     }
     if (Clock::now() >= deadline) throw InputError("the pose solver of " + options_.vehicle + " did not take the fix");
@@ -116,6 +129,28 @@ void VehicleLink::WaitForBudget(std::uint32_t budget) {
     if (Clock::now() >= deadline) {
       throw InputError("the pose solver of " + options_.vehicle + " did not take the downlink budget " +
                        std::to_string(budget));
+    }
+    status_.WaitForData(std::chrono::milliseconds(100));
+  }
+}
+
+void VehicleLink::SettleDownlink(std::uint64_t iterations) {
+  if (options_.tap_downlink) return;
+  const auto count = [](const nlohmann::json& d, const char* key) { return d.value(key, std::uint64_t{0}); };
+  const std::uint64_t due = count(at_fix_, "iterations") + iterations;
+  const auto deadline = Clock::now() + Seconds(options_.timeout_s);
+  for (;;) {
+    const nlohmann::json detail = PoseSolverDetail();
+    if (count(detail, "iterations") >= due) {
+      selections_received_ = count(detail, "selections") - count(at_fix_, "selections");
+      downlink_bytes_ = count(detail, "downlink_payload_bytes") - count(at_fix_, "downlink_payload_bytes");
+      downlink_wire_bytes_ = count(detail, "downlink_wire_bytes") - count(at_fix_, "downlink_wire_bytes");
+      return;
+    }
+    if (Clock::now() >= deadline) {
+      throw InputError("the pose solver of " + options_.vehicle + " did not report the sortie's " +
+                       std::to_string(iterations) + " iterations within " + std::to_string(options_.timeout_s) +
+                       " s (its downlink counts are the play's)");
     }
     status_.WaitForData(std::chrono::milliseconds(100));
   }
@@ -182,7 +217,8 @@ void VehicleLink::Collect(Clock::duration timeout) {
     }
     estimates_[e.header.stamp_ns] = {std::move(e), std::chrono::duration<double, std::milli>(now - sent->second).count()};
   }
-  for (const msg::LandmarkSelection& s : selections_.Take()) {
+  if (!selections_) return;
+  for (const msg::LandmarkSelection& s : selections_->Take()) {
     if (s.vehicle_id != options_.vehicle) continue;
     const size_t payload = msg::Encode(s).size();
     ++selections_received_;

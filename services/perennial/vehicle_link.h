@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -21,6 +22,11 @@ struct VehicleLinkOptions {
   double timeout_s = 30.0;  // for one pose estimate (WaitForEstimate)
   std::string ranking;      // refuse a selector that ranks otherwise (empty: any)
   double sr = 0.0;          // refuse a selector that selects another ratio (0: any)
+  // Subscribe to the vehicle's selections to count the downlink. Off, the counts are the pose
+  // solver's own (its status at the fix and after the sortie's last iteration): on a link with
+  // unicast discovery every reader gets its own copy, and a second reader on the vehicle would
+  // double what the downlink carries.
+  bool tap_downlink = true;
 };
 
 class VehicleLink {
@@ -53,6 +59,10 @@ class VehicleLink {
   // Collects until the estimate of `stamp_ns` came; throws InputError naming `frame` after
   // timeout_s.
   void WaitForEstimate(std::int64_t stamp_ns, std::string_view frame);
+  // Without the tap: waits (timeout_s at most) for the pose solver's status to count
+  // `iterations` more than at the fix, and takes the downlink counts from the difference.
+  // Throws InputError when no such status came.
+  void SettleDownlink(std::uint64_t iterations);
   // Collects what arrives until `due` (a player clock, not a poll).
   void CollectUntil(Clock::time_point due);
   // In real time the last estimates are still on their way: collects until `count` came or
@@ -62,6 +72,8 @@ class VehicleLink {
   // By the frame's stamp: the pose solver names its frames by stamp.
   const std::map<std::int64_t, Estimate>& estimates() const { return estimates_; }
   std::uint64_t selections_received() const { return selections_received_; }
+  // "tap" (this process's own reader) or "pose solver" (its status; tap_downlink off).
+  const char* downlink_counted_by() const { return options_.tap_downlink ? "tap" : "pose solver"; }
   // Estimates of the vehicle for stamps this player had not published: ignored.
   std::uint64_t foreign_estimates() const { return foreign_estimates_; }
   std::uint64_t downlink_bytes() const { return downlink_bytes_; }
@@ -81,7 +93,7 @@ class VehicleLink {
   dds::Topic<msg::ServiceStatus> status_topic_;
   dds::Topic<msg::MapVersion> version_topic_;
   dds::Reader<msg::PoseEstimate> poses_;
-  dds::Reader<msg::LandmarkSelection> selections_;
+  std::optional<dds::Reader<msg::LandmarkSelection>> selections_;  // the tap
   dds::Reader<msg::ServiceStatus> status_;
   dds::Reader<msg::MapVersion> versions_;
   std::map<std::int64_t, Clock::time_point> published_;
@@ -91,6 +103,7 @@ class VehicleLink {
   std::uint64_t downlink_bytes_ = 0;
   std::uint64_t downlink_wire_bytes_ = 0;
   nlohmann::json pose_solver_status_ = nlohmann::json::object();
+  nlohmann::json at_fix_ = nlohmann::json::object();  // the pose solver's status once it took the fix
 };
 
 // {"p50","p90","p99","max"} of `values` (null when empty).

@@ -140,7 +140,12 @@ nlohmann::json PoseSolverService::Detail() const {
           {"begun_without_odometry", begun_without_odometry_},
           {"begun_without_fix", begun_without_fix_},
           {"odometry_gaps", odometry_gaps_},
-          {"has_rig", rig_.has_value()}};
+          {"has_rig", rig_.has_value()},
+          // What discovery matched: a request written before a selector's reader matched is lost
+          // (the topic is volatile), so a player waits for requests_matched. A selector makes its
+          // selection writer for a vehicle at the vehicle's first request.
+          {"requests_matched", io_ ? io_->request.MatchedReaders() : 0},
+          {"selections_matched", io_ ? io_->selection.MatchedWriters() : 0}};
 }
 
 void PoseSolverService::OnRig(const msg::RigDescription& rig) {
