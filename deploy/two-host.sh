@@ -6,7 +6,10 @@
 # sortie (the quick scenario's sortie 01, against a map of sortie 00) is played through it one
 # frame at a time and compared with `perennial localize` of the same sortie and map on this host.
 #
-#   sudo deploy/two-host.sh [--out DIR] [--json FILE] [--down RATE] [--up RATE] [--keep]
+#   sudo deploy/two-host.sh [--out DIR] [--json FILE] [--down RATE] [--up RATE] [--rate R] [--keep]
+#
+# --rate R plays the sortie at R times its clock (12.5 Hz at 1) instead of one frame at a time:
+# then the link's delays meet the pose solver's timeouts, and frames may be solved on the cache.
 #
 # Needs root (ip netns, tc) and a built tree (deploy/build.sh). It prints progress on stderr and a
 # JSON report on stdout (and to --json FILE): the frames each run localized, their RMS, the bytes
@@ -22,12 +25,14 @@ JSON=""
 DOWN=1mbit
 UP=256kbit
 KEEP=0
+MODE=(--step)
 while (( $# )); do
   case $1 in
     --out) OUT=$2; shift 2 ;;
     --json) JSON=$2; shift 2 ;;
     --down) DOWN=$2; shift 2 ;;
     --up) UP=$2; shift 2 ;;
+    --rate) MODE=(--rate "$2"); shift 2 ;;
     --keep) KEEP=1; shift ;;
     *) echo "two-host: unknown argument '$1'" >&2; exit 2 ;;
   esac
@@ -147,9 +152,9 @@ read -r DISC_DOWN DISC_UP _ _ < <(counters)
 read -r DISC_TBF_DOWN DISC_DROP_DOWN DISC_TBF_UP DISC_DROP_UP < <(shaper)
 step "discovery quiet after $("$PY" -c "print(round($READY - $T0, 1))") s: $DISC_DOWN bytes down, $DISC_UP up"
 
-step "play sortie 01 on car-1 across the link (--step: each frame after the previous pose)"
+step "play sortie 01 on car-1 across the link (${MODE[*]})"
 ip netns exec "$NS_V" env PERENNIAL_DDS_INTERFACE="$IF_V" PERENNIAL_CLOUD_PEER=$ADDR_C \
-  "$BIN" play --dds vehicle --sortie "$SORTIE" --vehicle car-1 --step --no-downlink-tap --wait 180 \
+  "$BIN" play --dds vehicle --sortie "$SORTIE" --vehicle car-1 "${MODE[@]}" --no-downlink-tap --wait 180 \
   --ranking frank --sr 0.2 --out "$OUT/play.json" > "$OUT/play.summary.json" 2> "$OUT/play.log" \
   || { cat "$OUT/play.log" >&2; echo "two-host: play failed" >&2; exit 1; }
 T1=$(date +%s.%N)
@@ -180,7 +185,8 @@ print(json.dumps({
                      "sortie": {"downlink": tbf_down - disc_tbf_down, "uplink": tbf_up - disc_tbf_up}},
     "shaper_drops": {"discovery": {"downlink": disc_drop_down, "uplink": disc_drop_up},
                      "sortie": {"downlink": drop_down - disc_drop_down, "uplink": drop_up - disc_drop_up}},
-    "two_host": {"frames": play["frames"], "localized": play["localized"], "rms_m": play.get("rms_gt_m"),
+    "two_host": {"mode": play.get("mode"), "frames": play["frames"], "localized": play["localized"],
+                 "false_localized": play.get("false_localized"), "rms_m": play.get("rms_gt_m"),
                  "latency_ms": play.get("latency_ms"), "answered_from_cache": solver.get("answered_from_cache"),
                  "abandoned": solver.get("abandoned")},
     "loopback": {"frames": ref["iterations"], "localized": ref["localized"], "rms_m": ref.get("rms_gt_m")},
