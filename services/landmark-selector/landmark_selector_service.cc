@@ -1,5 +1,6 @@
 #include "landmark_selector_service.h"
 
+#include <chrono>
 #include <map>
 #include <sstream>
 
@@ -37,9 +38,17 @@ void LandmarkSelectorService::OnConfigure(YamlFields& f) {
       partitions_.push_back(n.Scalar());
     }
   }
+  f.GetString("pool", &pool_name_);
+  f.GetNumber("pool_lease_s", 0.1, 3600.0, &pool_lease_s_);
   std::string why;
   if (!o.Check(&why)) f.Fail("options", why);
   options_ = o;
+  if (!pool_name_.empty()) {
+    pool_.emplace(name(), static_cast<int64_t>(pool_lease_s_ * 1e9));
+    status_topic_.emplace(participant(), dds::topics::kServiceStatus);
+    statuses_.emplace(participant(), *status_topic_);
+    Watch(*statuses_);
+  }
   replica_ = std::make_unique<service::MapReplica>(participant(), name());
   request_topic_.emplace(participant(), dds::topics::kLocalizationRequest);
   selection_topic_.emplace(participant(), dds::topics::kLandmarkSelection);
@@ -67,7 +76,9 @@ std::string LandmarkSelectorService::EffectiveOptions() const {
     << "cache_capacity: " << options_.downlink.cache_capacity << "\n"
     << "partitions: [";
   for (size_t i = 0; i < partitions_.size(); ++i) s << (i ? ", " : "") << '"' << partitions_[i] << '"';
-  s << "]";
+  s << "]\n"
+    << "pool: " << (pool_name_.empty() ? "\"\"  # none: every vehicle of the partitions" : pool_name_) << "\n"
+    << "pool_lease_s: " << pool_lease_s_;
   return s.str();
 }
 
@@ -100,7 +111,13 @@ nlohmann::json LandmarkSelectorService::Detail() const {
           {"map_landmarks", map ? map->landmarks().size() : 0},
           {"maps_installed", maps_installed_},
           {"replica_bytes", replica_ ? replica_->bytes_received() : 0},
-          {"vehicles", vehicles}};
+          {"vehicles", vehicles},
+          {"pool", pool_name_},
+          {"pool_members", pool_ ? nlohmann::json(pool_->Live(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                                                  std::chrono::steady_clock::now().time_since_epoch())
+                                                                  .count()))
+                                 : nlohmann::json::array()},
+          {"requests_left_to_pool", left_to_pool_}};
 }
 
 LandmarkSelectorService::VehicleLink& LandmarkSelectorService::LinkOf(const std::string& vehicle) {
@@ -145,6 +162,7 @@ size_t LandmarkSelectorService::OnSpin() {
       }
       ++maps_installed_;
       ++n;
+      if (pool_ && maps_installed_ == 1) RequestStatus();  // the pool learns at once that it serves
     }
   } catch (const InputError& e) {
     Reject("map chunk", e.what());
@@ -156,7 +174,14 @@ size_t LandmarkSelectorService::OnSpin() {
   n += TakeEach(*requests_, "localization request", [&](const msg::LocalizationRequest& m) {
     newest.insert_or_assign(m.vehicle_id, m);  // in the order the vehicle sent them
   });
+  const int64_t now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                             std::chrono::steady_clock::now().time_since_epoch()).count();
+  if (pool_) n += UpdatePool(now_ns);
   for (const auto& [vehicle, m] : newest) {
+    if (pool_ && !pool_->Serves(vehicle, now_ns)) {
+      ++left_to_pool_;
+      continue;
+    }
     try {
       Answer(m);
     } catch (const InputError& e) {
@@ -164,6 +189,20 @@ size_t LandmarkSelectorService::OnSpin() {
     }
   }
   return n;
+}
+
+size_t LandmarkSelectorService::UpdatePool(int64_t now_ns) {
+  pool_->SetSelfServing(selector_.has_value());
+  const std::vector<msg::ServiceStatus> taken = statuses_->Take(256);
+  for (const msg::ServiceStatus& s : taken) {
+    if (s.service != "landmark-selector" || s.name == name()) continue;
+    const auto detail = nlohmann::json::parse(s.detail_json, nullptr, false);
+    const bool member = !detail.is_discarded() && detail.value("pool", std::string()) == pool_name_;
+    if (!member) continue;
+    pool_->Announce(s.name, s.state == msg::LifecycleState::kActive && detail.value("map_version", uint64_t{0}) > 0,
+                    now_ns);
+  }
+  return taken.size();
 }
 
 void LandmarkSelectorService::Tick(int64_t now_ns) {

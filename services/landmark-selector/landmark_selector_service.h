@@ -7,6 +7,13 @@
 //   out  landmark selections, each in its vehicle's partition vehicle/<id>; map requests
 //
 // Selectors scale by instances: each serves the vehicles of its partitions with its own replica.
+// Instances given the same `pool` name share the vehicles instead (service/pool.h: rendezvous
+// hashing over the members whose statuses say they hold a map, each within pool_lease_s of its
+// last status): every member reads every request and answers those of the vehicles it owns. A
+// member that dies is dropped when its lease runs out, one that stops (or has no map) at once, and
+// its vehicles go to the others; a member that joins takes the vehicles it wins. A vehicle's new
+// selector does not know its cache and answers against an empty one (localization/downlink.h),
+// so a move costs one cold selection; meanwhile the pose solver solves on its cache.
 // A request that arrives before the first map is answered with a selection whose status says so
 // (the vehicle dead-reckons and asks again with its next frame); a malformed request is rejected
 // and counted. Every selection sent is counted per vehicle, in payload bytes (its CDR encoding)
@@ -21,6 +28,7 @@
 #include "perennial/localization/landmark_selector.h"
 #include "perennial/service/map_replica.h"
 #include "perennial/service/node.h"
+#include "perennial/service/pool.h"
 
 namespace perennial::services {
 
@@ -45,6 +53,8 @@ class LandmarkSelectorService : public service::Node {
     uint64_t wire_bytes = 0;
   };
   void Answer(const msg::LocalizationRequest& request);
+  // Takes the pool's statuses (a pool only); returns how many.
+  size_t UpdatePool(int64_t now_ns);
   VehicleLink& LinkOf(const std::string& vehicle);
 
   localization::LandmarkSelectorOptions options_;
@@ -56,6 +66,12 @@ class LandmarkSelectorService : public service::Node {
   std::map<std::string, std::unique_ptr<VehicleLink>> links_;
   std::optional<localization::LandmarkSelector> selector_;
   uint64_t maps_installed_ = 0;
+  std::string pool_name_;          // empty: no pool, every request of the partitions is answered
+  double pool_lease_s_ = 3.0;
+  std::optional<service::Pool> pool_;
+  std::optional<dds::Topic<msg::ServiceStatus>> status_topic_;
+  std::optional<dds::Reader<msg::ServiceStatus>> statuses_;
+  uint64_t left_to_pool_ = 0;      // requests of vehicles another member owns
 };
 
 }  // namespace perennial::services

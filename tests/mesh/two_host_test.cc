@@ -68,12 +68,13 @@ TEST(TwoHost, ASortieLocalizesThroughAShapedLinkAsOnLoopback) {
                                                                    << " m on loopback";
 
   // The traffic did cross the shaped pair: each direction's shaper passed at least the payload
-  // of the cache updates (down) and of the requests (up), and the veth counters agree.
+  // of the cache updates (down) and of the requests (up), and so did the veth's counters (read a
+  // moment before the shapers', so the two are not compared with each other).
   const nlohmann::json& sortie = report.at("sortie");
   const nlohmann::json& shaped = report.at("shaper_bytes").at("sortie");
   EXPECT_GE(shaped.at("downlink").get<double>(), sortie.at("cache_update_payload_bytes").get<double>());
   EXPECT_GE(shaped.at("uplink").get<double>(), sortie.at("request_payload_bytes").get<double>());
-  EXPECT_GE(sortie.at("downlink_bytes").get<double>(), shaped.at("downlink").get<double>());
+  EXPECT_GE(sortie.at("downlink_bytes").get<double>(), sortie.at("cache_update_payload_bytes").get<double>());
   EXPECT_GE(sortie.at("uplink_bytes").get<double>(), sortie.at("request_payload_bytes").get<double>());
   // Discovery crossed it too, and was measured.
   EXPECT_GT(report.at("discovery").at("downlink_bytes").get<double>(), 0.0);
