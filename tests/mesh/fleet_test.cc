@@ -36,6 +36,7 @@
 #include "perennial/testing/child_process.h"
 #include "perennial/testing/command.h"
 #include "perennial/testing/data.h"
+#include "launched_mesh.h"
 
 namespace perennial {
 namespace {
@@ -45,17 +46,6 @@ using Clock = std::chrono::steady_clock;
 using testing::ChildProcess;
 using testing::RunCommand;
 using testing::ShellQuote;
-
-int PidOf(const std::string& launch_out, const std::string& name) {
-  int pid = -1;
-  std::istringstream lines(launch_out);
-  for (std::string line; std::getline(lines, line);) {
-    if (line.empty()) continue;
-    const nlohmann::json e = nlohmann::json::parse(line);
-    if (e.at("event") == "started" && e.at("name") == name) pid = e.at("pid").get<int>();
-  }
-  return pid;
-}
 
 // Per frame of a play's --out: localized or not (a frame without an estimate is lost).
 std::vector<bool> LocalizedPerFrame(const fs::path& play_out) {
@@ -75,15 +65,10 @@ TEST(Fleet, AKilledSelectorsVehiclesMoveToTheOtherSelectorOfThePool) {
   const std::string tag = "fleet-" + std::to_string(::getpid());
   const fs::path dir = testing::TempDir("mesh_fleet");
   const std::string bin = testing::PerennialBin().string();
-  const auto sim = RunCommand(ShellQuote(bin) + " simulate --scenario quick --seed 1 --quiet --out " + ShellQuote((dir / "sim").string()));
-  ASSERT_EQ(sim.exit_code, 0) << sim.err;
-  fs::path day, afternoon;
-  for (const auto& e : fs::directory_iterator(dir / "sim")) {
-    const std::string f = e.path().filename().string();
-    if (f.rfind("sortie_00", 0) == 0) day = e.path();
-    if (f.rfind("sortie_01", 0) == 0) afternoon = e.path();
-  }
-  const auto build = RunCommand(ShellQuote(bin) + " map build --sortie " + ShellQuote(day.string()) +
+  const std::vector<fs::path> sorties = testing::SimulateQuick(dir / "sim");
+  ASSERT_GE(sorties.size(), 2u);
+  const fs::path afternoon = sorties[1];
+  const auto build = RunCommand(ShellQuote(bin) + " map build --sortie " + ShellQuote(sorties[0].string()) +
                                 " --poses ground-truth --frames ::2 --quiet --out " + ShellQuote((dir / "map.db").string()));
   ASSERT_EQ(build.exit_code, 0) << build.err;
 
@@ -106,8 +91,7 @@ TEST(Fleet, AKilledSelectorsVehiclesMoveToTheOtherSelectorOfThePool) {
   yaml << "dds: {profile: loopback}\n"
           "restart: {initial_backoff_s: 120, max_backoff_s: 120, reset_after_s: 30}\n"
           "services:\n"
-          "  - name: map-store\n"
-          "    options: {map: " << (dir / "map.db").string() << "}\n";
+          "  - name: map-store\n";
   for (const std::string& s : {a, b}) {
     yaml << "  - name: " << s << "\n    service: landmark-selector\n    options: {ranking: frank, sr: 0.2, pool: cloud}\n";
   }
@@ -116,19 +100,9 @@ TEST(Fleet, AKilledSelectorsVehiclesMoveToTheOtherSelectorOfThePool) {
          << "  - name: pose-solver-" << v << "\n    service: pose-solver\n    options: {vehicle: " << v << "}\n";
   }
   std::ofstream(dir / "fleet.yaml") << yaml.str();
-
-  ChildProcess launch({bin, "launch", (dir / "fleet.yaml").string(), "--tag", tag, "--run-dir", (dir / "run").string()});
-  struct StopLaunch {
-    ChildProcess& launch;
-    ~StopLaunch() {
-      launch.Signal(SIGINT);
-      launch.WaitExit(std::chrono::seconds(30));
-      if (::testing::Test::HasFailure()) std::fprintf(stderr, "---- launch\n%s\n", launch.err().c_str());
-    }
-  } stop{launch};
-  const auto status = RunCommand(ShellQuote(bin) + " status --wait 60 --launch " + ShellQuote((dir / "fleet.yaml").string()) +
-                                 " --tag " + tag);
-  ASSERT_EQ(status.exit_code, 0) << status.err << launch.err();
+  testing::LaunchedMesh mesh(dir / "fleet.yaml", dir / "map.db", tag, dir);
+  ASSERT_EQ(mesh.ready().exit_code, 0) << mesh.ready().err;
+  ChildProcess& launch = mesh.process();
 
   dds::DomainOptions options;
   options.tag = tag;
@@ -177,7 +151,7 @@ TEST(Fleet, AKilledSelectorsVehiclesMoveToTheOtherSelectorOfThePool) {
   EXPECT_GT(selections_of(survivor, second), survivor_second);
   EXPECT_EQ(selections_of(first_owner, second), owner_second);
 
-  const int victim = PidOf(launch.out(), first_owner);
+  const int victim = testing::LaunchedPid(launch.out(), first_owner);
   ASSERT_GT(victim, 0) << launch.out();
   ASSERT_EQ(::kill(victim, SIGKILL), 0);
   const uint64_t killed_at = last_frame;
@@ -219,44 +193,13 @@ TEST(Fleet, AKilledSelectorsVehiclesMoveToTheOtherSelectorOfThePool) {
   fs::remove_all(dir);
 }
 
-TEST(Fleet, TwoIngestsAtOnceMakeTheMapOneIngestMakesInTheSameCommitOrder) {
-  const std::string tag = "fleet-ingest-" + std::to_string(::getpid());
-  const fs::path dir = testing::TempDir("mesh_fleet_ingest");
+// The cloud of `dir`/cloud.yaml launched; the day uploaded by car-1, then car-1's sorties 1-3
+// and car-2's night at once. Returns once every upload was committed and the mesh stopped.
+void UploadThroughTwoIngests(const fs::path& dir, const std::string& tag, const std::vector<fs::path>& sorties) {
   const std::string bin = testing::PerennialBin().string();
-  const auto sim = RunCommand(ShellQuote(bin) + " simulate --scenario quick --seed 1 --quiet --out " + ShellQuote((dir / "sim").string()));
-  ASSERT_EQ(sim.exit_code, 0) << sim.err;
-  std::vector<fs::path> sorties;
-  for (const auto& e : fs::directory_iterator(dir / "sim")) {
-    if (e.path().extension() == ".mcap") sorties.push_back(e.path());
-  }
-  std::sort(sorties.begin(), sorties.end());
-  ASSERT_GE(sorties.size(), 5u);
-  sorties.resize(5);  // the day that makes the map, three observation sessions, the night (rich)
-
-  // No budget: a summarization after each rich session would be one more commit whose place
-  // among the other ingest's commits the test cannot choose.
-  std::ofstream(dir / "cloud.yaml") << "dds: {profile: loopback}\n"
-                                       "services:\n"
-                                       "  - name: map-store\n"
-                                       "    options: {map: " << (dir / "mesh.db").string() << "}\n"
-                                       "  - name: ingest-1\n"
-                                       "    service: ingest\n"
-                                       "    options: {partitions: [vehicle/car-1], spool: " << (dir / "spool-1").string() << "}\n"
-                                       "  - name: ingest-2\n"
-                                       "    service: ingest\n"
-                                       "    options: {partitions: [vehicle/car-2], spool: " << (dir / "spool-2").string() << "}\n";
-  ChildProcess launch({bin, "launch", (dir / "cloud.yaml").string(), "--tag", tag, "--run-dir", (dir / "run").string()});
-  struct StopLaunch {
-    ChildProcess& launch;
-    ~StopLaunch() {
-      launch.Signal(SIGINT);
-      launch.WaitExit(std::chrono::seconds(30));
-      if (::testing::Test::HasFailure()) std::fprintf(stderr, "---- launch\n%s\n", launch.err().c_str());
-    }
-  } stop{launch};
-  const auto status = RunCommand(ShellQuote(bin) + " status --wait 60 --launch " + ShellQuote((dir / "cloud.yaml").string()) +
-                                 " --tag " + tag);
-  ASSERT_EQ(status.exit_code, 0) << status.err << launch.err();
+  testing::LaunchedMesh cloud(dir / "cloud.yaml", dir / "mesh.db", tag, dir);
+  ASSERT_EQ(cloud.ready().exit_code, 0) << cloud.ready().err;
+  ChildProcess& launch = cloud.process();
   const auto upload = [&](const fs::path& sortie, const std::string& vehicle) {
     return RunCommand(ShellQuote(bin) + " upload --quiet --sortie " + ShellQuote(sortie.string()) + " --vehicle " + vehicle +
                       " --wait 30 --timeout 600 --tag " + tag);
@@ -285,8 +228,8 @@ TEST(Fleet, TwoIngestsAtOnceMakeTheMapOneIngestMakesInTheSameCommitOrder) {
   for (auto* f : {&car1, &car2}) {
     for (const testing::CommandResult& r : f->get()) ASSERT_EQ(r.exit_code, 0) << r.err;
   }
-  // What each did: both ingests committed, and the store's count of commits made on an older
-  // version than its own (observation sessions, whose marks commute) and refused as stale.
+  // What each did: the store's commits_stale counts the night's commits refused as stale, the
+  // ingest's stale_redone its preparations again (printed: they depend on timing).
   const auto after = RunCommand(ShellQuote(bin) + " status --listen 3 --tag " + tag);
   ASSERT_EQ(after.exit_code, 0) << after.err;
   const nlohmann::json services = nlohmann::json::parse(after.out);
@@ -296,8 +239,29 @@ TEST(Fleet, TwoIngestsAtOnceMakeTheMapOneIngestMakesInTheSameCommitOrder) {
               detail["ingest-1"].dump().c_str(), detail["ingest-2"].dump().c_str());
   EXPECT_EQ(detail["ingest-1"].value("uploads_committed", 0), 4);
   EXPECT_EQ(detail["ingest-2"].value("uploads_committed", 0), 1);
-  launch.Signal(SIGINT);
-  ASSERT_EQ(launch.WaitExit(std::chrono::seconds(30)), 0);
+}
+
+TEST(Fleet, TwoIngestsAtOnceMakeTheMapOneIngestMakesInTheSameCommitOrder) {
+  const std::string tag = "fleet-ingest-" + std::to_string(::getpid());
+  const fs::path dir = testing::TempDir("mesh_fleet_ingest");
+  const std::string bin = testing::PerennialBin().string();
+  std::vector<fs::path> sorties = testing::SimulateQuick(dir / "sim");
+  ASSERT_GE(sorties.size(), 5u);
+  sorties.resize(5);  // the day that makes the map, three observation sessions, the night (rich)
+
+  // No budget: a summarization after each rich session would be one more commit whose place
+  // among the other ingest's commits the test cannot choose.
+  std::ofstream(dir / "cloud.yaml") << "dds: {profile: loopback}\n"
+                                       "services:\n"
+                                       "  - name: map-store\n"
+                                       "  - name: ingest-1\n"
+                                       "    service: ingest\n"
+                                       "    options: {partitions: [vehicle/car-1], spool: " << (dir / "spool-1").string() << "}\n"
+                                       "  - name: ingest-2\n"
+                                       "    service: ingest\n"
+                                       "    options: {partitions: [vehicle/car-2], spool: " << (dir / "spool-2").string() << "}\n";
+  UploadThroughTwoIngests(dir, tag, sorties);
+  if (::testing::Test::HasFatalFailure()) return;
 
   const map::Map mesh = map::MapStore::Open(dir / "mesh.db", map::OpenMode::kReadOnly).Load();
   ASSERT_EQ(mesh.sessions().size(), 5u);

@@ -20,6 +20,7 @@
 #include "perennial/testing/child_process.h"
 #include "perennial/testing/command.h"
 #include "perennial/testing/data.h"
+#include "launched_mesh.h"
 
 namespace perennial {
 namespace {
@@ -30,25 +31,8 @@ using testing::ChildProcess;
 using testing::RunCommand;
 using testing::ShellQuote;
 
-// The launch events (one JSON object per line of launch's stdout) of kind `event`.
-std::vector<nlohmann::json> Events(const std::string& out, const std::string& event) {
-  std::vector<nlohmann::json> events;
-  std::istringstream lines(out);
-  for (std::string line; std::getline(lines, line);) {
-    if (line.empty()) continue;
-    nlohmann::json j = nlohmann::json::parse(line);
-    if (j.at("event") == event) events.push_back(std::move(j));
-  }
-  return events;
-}
-
-int PidOf(const std::string& out, const std::string& name) {
-  int pid = -1;
-  for (const nlohmann::json& e : Events(out, "started")) {
-    if (e.at("name") == name) pid = e.at("pid").get<int>();  // the newest instance
-  }
-  return pid;
-}
+using testing::LaunchEvents;
+using testing::LaunchedPid;
 
 class LaunchRestart : public ::testing::Test {
  protected:
@@ -131,12 +115,12 @@ TEST_F(LaunchRestart, KilledServicesAreRestartedAndTheVehicleLocalizesAgainWithi
   ChildProcess play({bin, "play", "--sortie", afternoon_.string(), "--vehicle", "car-1", "--rate", "1", "--quiet",
                      "--wait", "60", "--tag", tag_, "--out", result.string()});
   ASSERT_TRUE(wait_for_frame(40)) << play.err();
-  const int store = PidOf(launch.out(), "map-store");
+  const int store = LaunchedPid(launch.out(), "map-store");
   ASSERT_GT(store, 0) << launch.out();
   ASSERT_EQ(::kill(store, SIGKILL), 0);
   const uint64_t store_killed_at = last_frame;
   ASSERT_TRUE(wait_for_frame(90)) << play.err();
-  const int selector = PidOf(launch.out(), "landmark-selector");
+  const int selector = LaunchedPid(launch.out(), "landmark-selector");
   ASSERT_GT(selector, 0) << launch.out();
   ASSERT_EQ(::kill(selector, SIGKILL), 0);
   const uint64_t selector_killed_at = last_frame;
@@ -147,13 +131,13 @@ TEST_F(LaunchRestart, KilledServicesAreRestartedAndTheVehicleLocalizesAgainWithi
   ASSERT_EQ(play.WaitExit(std::chrono::milliseconds(0)), 0) << play.err();
 
   // launch saw both deaths by SIGKILL and started each service again.
-  ASSERT_TRUE(launch.WaitFor([&] { return PidOf(launch.out(), "landmark-selector") != selector; }, std::chrono::seconds(10)));
+  ASSERT_TRUE(launch.WaitFor([&] { return LaunchedPid(launch.out(), "landmark-selector") != selector; }, std::chrono::seconds(10)));
   int killed = 0;
-  for (const nlohmann::json& e : Events(launch.out(), "exited")) {
+  for (const nlohmann::json& e : LaunchEvents(launch.out(), "exited")) {
     if (e.value("signal", 0) == SIGKILL) ++killed;
   }
   EXPECT_EQ(killed, 2) << launch.out();
-  EXPECT_NE(PidOf(launch.out(), "map-store"), store);
+  EXPECT_NE(LaunchedPid(launch.out(), "map-store"), store);
 
   // The services' logs (through launch) say why, when this test fails.
   struct PrintLogs {

@@ -11,6 +11,8 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -33,6 +35,27 @@ inline std::vector<std::filesystem::path> SimulateQuick(const std::filesystem::p
   return sorties;
 }
 
+// The launch events (one JSON object per line of launch's stdout) of kind `event`.
+inline std::vector<nlohmann::json> LaunchEvents(const std::string& out, const std::string& event) {
+  std::vector<nlohmann::json> events;
+  std::istringstream lines(out);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.empty()) continue;
+    nlohmann::json j = nlohmann::json::parse(line);
+    if (j.at("event") == event) events.push_back(std::move(j));
+  }
+  return events;
+}
+
+// The pid of the newest instance launch started under `name` (-1: none yet).
+inline int LaunchedPid(const std::string& out, const std::string& name) {
+  int pid = -1;
+  for (const nlohmann::json& e : LaunchEvents(out, "started")) {
+    if (e.at("name") == name) pid = e.at("pid").get<int>();
+  }
+  return pid;
+}
+
 class LaunchedMesh {
  public:
   LaunchedMesh(const std::filesystem::path& launch_file, const std::filesystem::path& map, const std::string& tag,
@@ -52,6 +75,9 @@ class LaunchedMesh {
 
   // `perennial status --wait` when the mesh came up: exit code 0 once every service reported.
   const CommandResult& ready() const { return ready_; }
+  // The launch process: its events (out(): "started" names each service's pid) and its pipes,
+  // which a test reads while it waits on something else (WaitFor).
+  ChildProcess& process() { return launch_; }
 
  private:
   static std::vector<std::string> Argv(const std::filesystem::path& launch_file, const std::filesystem::path& map,
