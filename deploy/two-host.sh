@@ -60,7 +60,9 @@ if [[ ! -f $OUT/map.db ]]; then
   mv "$OUT/map.db.tmp" "$OUT/map.db"
 fi
 SORTIE=$(ls "$OUT"/quick/sortie_01_*.mcap)
-"$BIN" localize --map "$OUT/map.db" --sortie "$SORTIE" --ranking frank --sr 0.2 --quiet \
+# The reference selects as the cloud's selector does (cloud.yaml's max_landmarks, 0: no cap).
+CAP=$(sed -n 's/.*max_landmarks: *\([0-9]*\).*/\1/p' "$ROOT/deploy/mesh/cloud.yaml" | head -1)
+"$BIN" localize --map "$OUT/map.db" --sortie "$SORTIE" --ranking frank --sr 0.2 --max-landmarks "${CAP:-0}" --quiet \
   --out "$OUT/localize.json" > "$OUT/localize.summary.json"
 
 # The two hosts.

@@ -3,7 +3,7 @@
 # each, and at what selection latency (issue 11; README.md here).
 #
 #   bench/fleet/run.sh [--out DIR] [--scenario city] [--vehicles "1 10 25 50 75 100"] [--seconds 10]
-#                      [--cloud-core 0] [--vehicle-core 1]
+#                      [--cloud-core 0] [--vehicle-core 1] [--max-landmarks M]
 #
 # 1. Simulates the scenario (seed 1), builds a map of its first sortie (every second frame).
 # 2. Launches the cloud (bench/fleet/cloud.yaml: map store and landmark selector, Ω(f_rank, 0.2),
@@ -12,13 +12,16 @@
 # 3. For each N of --vehicles: build/bin/bench_fleet, pinned to --vehicle-core, replays those
 #    requests as N vehicles against the same cloud, and prints vehicles, sustained, p50_ms,
 #    p99_ms, cpu_cores.
-# Results in DIR (default build/fleet_bench): fleet.json (one row per N), the plot fleet.png.
+# --max-landmarks M caps S_k at M landmarks (the selector's max_landmarks; default: none). The
+# requests are recorded against the same selector, once per DIR: use a DIR per setting.
+# Results in DIR (default build/fleet_bench): fleet_<N>.json, fleet.json (one row per N), the plot
+# fleet.png (plot_fleet.py draws several DIRs in one).
 # DDS stays on loopback without multicast, under a discovery tag of this run only.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 BIN=$ROOT/build/bin
 PY=${PYTHON:-/usr/bin/python3}
-OUT=$ROOT/build/fleet_bench SCENARIO=city VEHICLES="1 10 25 50 75 100" SECONDS_=10 CLOUD_CORE=0 VEHICLE_CORE=1
+OUT=$ROOT/build/fleet_bench SCENARIO=city VEHICLES="1 10 25 50 75 100" SECONDS_=10 CLOUD_CORE=0 VEHICLE_CORE=1 SETS=()
 usage() { sed -n 2,16p "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 while (($#)); do
   case $1 in
@@ -28,6 +31,7 @@ while (($#)); do
     --seconds) SECONDS_=$2; shift 2 ;;
     --cloud-core) CLOUD_CORE=$2; shift 2 ;;
     --vehicle-core) VEHICLE_CORE=$2; shift 2 ;;
+    --max-landmarks) SETS=(--set "landmark-selector.max_landmarks=$2"); shift 2 ;;
     -h|--help) usage ;;
     *) echo "run.sh: unknown argument $1" >&2; usage ;;
   esac
@@ -61,7 +65,7 @@ trap cleanup EXIT
 step "launch the cloud on core $CLOUD_CORE (map store, landmark selector) and a vehicle's pose solver"
 cp "$OUT/map.db" "$OUT/cloud_map.db"
 taskset -c "$CLOUD_CORE" "$BIN/perennial" launch "$ROOT/bench/fleet/cloud.yaml" --map "$OUT/cloud_map.db" \
-  --run-dir "$OUT/run" > "$OUT/launch.jsonl" 2> "$OUT/launch.log" &
+  --run-dir "$OUT/run" "${SETS[@]}" > "$OUT/launch.jsonl" 2> "$OUT/launch.log" &
 LAUNCH=$!
 "$BIN/perennial" status --wait 60 --launch "$ROOT/bench/fleet/cloud.yaml" > /dev/null
 
@@ -80,11 +84,9 @@ if [[ ! -f $OUT/requests.mcap ]]; then
   mv "$OUT/requests.mcap.tmp" "$OUT/requests.mcap"
 fi
 
-ROWS=()
 for n in $VEHICLES; do
   step "$n vehicles"
   taskset -c "$VEHICLE_CORE" "$BIN/bench_fleet" --requests "$OUT/requests.mcap" --vehicles "$n" \
     --seconds "$SECONDS_" --json "$OUT/fleet_$n.json" > /dev/null
-  ROWS+=("$OUT/fleet_$n.json")
 done
-"$PY" "$ROOT/bench/fleet/plot_fleet.py" "$OUT" "${ROWS[@]}"
+"$PY" "$ROOT/bench/fleet/plot_fleet.py" "$OUT/fleet.png" "$(basename "$OUT")=$OUT"

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <memory>
 #include <random>
 
 #include "perennial/common/error.h"
@@ -334,6 +335,45 @@ TEST(Downlink, TheCacheRefusesAnUpdateThatDoesNotFitAndStaysAsItWas) {
   LandmarkCache c = before;
   c.Apply(good.request_id, good.update);
   EXPECT_EQ(c.selection(), IdsOf(m, kept));
+}
+
+// The selector's shared record hashes (RecordHashes, one per map version) are the records' own:
+// two encoders fed the same requests, one with them and one hashing every record, send the same
+// updates, also across a map version that moves and changes records.
+TEST(Downlink, SharedRecordHashesGiveTheUpdatesOfHashingEachRecord) {
+  map::MapData data = Landmarks(2000);
+  auto m = std::make_unique<map::Map>(data, 1);
+  auto hashes = std::make_unique<RecordHashes>(*m);
+  for (uint32_t i = 0; i < 2000; ++i) {
+    const map::Landmark& l = m->landmarks()[i];
+    ASSERT_EQ(hashes->Of(i), RecordHash(DownlinkPosition(l.position_in_map), l.descriptors)) << i;
+  }
+  DownlinkOptions o;
+  o.cache_capacity = 500;
+  DownlinkEncoder shared(o), own(o);
+  std::mt19937_64 rng(11);
+  for (uint32_t k = 0; k < 200; ++k) {
+    if (k == 100) {  // a new version: every tenth landmark moved, every seventh its descriptor changed
+      for (size_t i = 0; i < data.landmarks.size(); i += 10) data.landmarks[i].position_in_map.x() += 0.05;
+      for (size_t i = 0; i < data.landmarks.size(); i += 7) data.landmarks[i].descriptors[0] ^= 0xff;
+      m = std::make_unique<map::Map>(data, 2);
+      hashes = std::make_unique<RecordHashes>(*m);
+    }
+    std::vector<uint32_t> ranked = Window(std::min<uint32_t>(k * 8, 1700), 300, &rng);
+    ranked.resize(200);
+    CacheUpdate a, b;
+    // Each acknowledges its previous answer, as a vehicle that applied it would.
+    const std::vector<uint32_t> kept_a = shared.Encode(*m, k + 1, k, k * kFrameNs, 0, ranked, nullptr, &a, hashes.get());
+    const std::vector<uint32_t> kept_b = own.Encode(*m, k + 1, k, k * kFrameNs, 0, ranked, nullptr, &b);
+    ASSERT_EQ(kept_a, kept_b) << "iteration " << k;
+    ASSERT_EQ(a.records.ids, b.records.ids) << "iteration " << k;
+    ASSERT_EQ(a.evicted, b.evicted) << "iteration " << k;
+    ASSERT_EQ(a.added, b.added) << "iteration " << k;
+    ASSERT_EQ(a.removed, b.removed) << "iteration " << k;
+    if (k == 100) {
+      EXPECT_GT(a.records.size(), 20u) << "the changed records are sent again";
+    }
+  }
 }
 
 }  // namespace

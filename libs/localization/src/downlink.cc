@@ -78,6 +78,21 @@ uint64_t RecordHash(const Eigen::Vector3d& position, std::span<const uint8_t> de
   return h;
 }
 
+// ---- RecordHashes ----
+
+RecordHashes::RecordHashes(const map::Map& map)
+    : map_(&map), hashes_(map.landmarks().size(), 0), known_(map.landmarks().size(), false) {}
+
+uint64_t RecordHashes::Of(uint32_t index) const {
+  if (!known_[index]) {
+    const map::Landmark& l = map_->landmarks()[index];
+    hashes_[index] = RecordHash(DownlinkPosition(l.position_in_map),
+                                std::span<const uint8_t>(l.descriptors.data(), l.descriptor_bytes()));
+    known_[index] = true;
+  }
+  return hashes_[index];
+}
+
 // ---- LandmarkCache ----
 
 std::optional<uint64_t> LandmarkCache::HashOf(map::LandmarkId id) const {
@@ -249,7 +264,8 @@ void DownlinkEncoder::Refill(int64_t stamp_ns, double budget) {
 std::vector<uint32_t> DownlinkEncoder::Encode(const map::Map& map, uint64_t request_id, uint64_t acknowledged,
                                               int64_t stamp_ns, uint32_t vehicle_budget,
                                               const std::vector<uint32_t>& ranked,
-                                              const std::vector<uint32_t>* fill, CacheUpdate* update) {
+                                              const std::vector<uint32_t>* fill, CacheUpdate* update,
+                                              const RecordHashes* hashes) {
   Acknowledge(map, acknowledged);
   if (checked_version_ != map.version()) {
     gone_.clear();
@@ -271,16 +287,24 @@ std::vector<uint32_t> DownlinkEncoder::Encode(const map::Map& map, uint64_t requ
   u.evicted = gone_;
 
   const std::vector<map::LandmarkId>& base = mirror_.selection();
-  std::unordered_set<int64_t> in_ranked;
+  std::vector<map::LandmarkId> in_ranked;  // ascending
   in_ranked.reserve(ranked.size());
-  for (const uint32_t i : ranked) in_ranked.insert(map.landmarks()[i].id.value());
+  for (const uint32_t i : ranked) in_ranked.push_back(map.landmarks()[i].id);
+  std::sort(in_ranked.begin(), in_ranked.end());
   // What must be sent whatever the budget: the header, the evictions, the removals of landmarks
   // S_k no longer ranks (a kept landmark whose record must be sent again and is deferred is
   // removed too, at a few bytes).
   size_t fixed = kFixedBytes + 3 + 10 + kIdBytes * u.evicted.size();
   for (const map::LandmarkId id : base) {
-    if (!in_ranked.contains(id.value())) fixed += kIdBytes;  // an upper bound: a filler may keep it
+    if (!std::binary_search(in_ranked.begin(), in_ranked.end(), id)) fixed += kIdBytes;  // an upper bound: a filler may keep it
   }
+  const bool shared_hashes = hashes != nullptr && &hashes->map() == &map;
+  const auto record_hash = [&](uint32_t i, std::span<const uint8_t> descriptor) {
+    const map::Landmark& l = map.landmarks()[i];
+    return shared_hashes && l.descriptor_bytes() == descriptor.size()
+               ? hashes->Of(i)
+               : RecordHash(DownlinkPosition(l.position_in_map), descriptor);
+  };
   const bool limited = budget > 0.0;
   double left = tokens_ - static_cast<double>(fixed);
   if (limited && left < 0.0) ++stats_.over_budget;
@@ -295,7 +319,7 @@ std::vector<uint32_t> DownlinkEncoder::Encode(const map::Map& map, uint64_t requ
   for (const uint32_t i : ranked) {
     const map::Landmark& l = map.landmarks()[i];
     const std::span<const uint8_t> d(l.descriptors.data(), descriptor_bytes);
-    const bool current = mirror_.HashOf(l.id) == RecordHash(DownlinkPosition(l.position_in_map), d);
+    const bool current = mirror_.HashOf(l.id) == record_hash(i, d);
     const bool in_base = std::binary_search(base.begin(), base.end(), l.id);
     const size_t cost = (current ? 0 : record_cost) + (in_base ? 0 : kIdBytes);
     if (limited && cost > 0 && static_cast<double>(cost) > left) {
@@ -318,7 +342,7 @@ std::vector<uint32_t> DownlinkEncoder::Encode(const map::Map& map, uint64_t requ
       if (taken.contains(i)) continue;
       const map::Landmark& l = map.landmarks()[i];
       const std::span<const uint8_t> d(l.descriptors.data(), descriptor_bytes);
-      if (mirror_.HashOf(l.id) != RecordHash(DownlinkPosition(l.position_in_map), d)) continue;
+      if (mirror_.HashOf(l.id) != record_hash(i, d)) continue;
       const size_t cost = std::binary_search(base.begin(), base.end(), l.id) ? 0 : kIdBytes;
       if (limited && cost > 0 && static_cast<double>(cost) > left) continue;
       left -= static_cast<double>(cost);

@@ -64,6 +64,7 @@ void LandmarkSelector::SetMap(std::shared_ptr<const map::Map> map) {
   const uint32_t bytes = DescriptorBytesOf(*map);
   auto classes = std::make_shared<const AppearanceClasses>(*map);
   map_ = std::move(map);
+  record_hashes_.emplace(*map_);
   classes_ = std::move(classes);
   descriptor_bytes_ = bytes;
   for (auto& [vehicle, state] : vehicles_) {
@@ -195,7 +196,7 @@ Selection LandmarkSelector::Select(const std::string& vehicle, const SelectionRe
   }
   const auto send = [&](const std::vector<uint32_t>& ranked, const std::vector<uint32_t>* fill) {
     return state.downlink.Encode(*map_, request.request_id, request.cache_request_id, request.stamp_ns,
-                                 request.downlink_budget, ranked, fill, &out.update);
+                                 request.downlink_budget, ranked, fill, &out.update, &*record_hashes_);
   };
   // Under a budget, nearest the prior first: the order in which it takes unranked landmarks (the
   // relocalization set, the fillers of deferred places), the ones the cameras most likely see.

@@ -138,6 +138,23 @@ struct DownlinkStats {
 };
 
 // The selector's end for one vehicle.
+// The record hash of each landmark of one map, by landmark index, computed on first use. The
+// selector keeps one per map version for every vehicle's encoder: each encoder hashed every
+// record of every answer before (bench/fleet: 23 % of a loaded selector's time).
+class RecordHashes {
+ public:
+  // Keeps `map` by reference: its owner makes a new one when the map changes.
+  explicit RecordHashes(const map::Map& map);
+  // RecordHash of map.landmarks()[index] as the downlink carries it.
+  uint64_t Of(uint32_t index) const;
+  const map::Map& map() const { return *map_; }
+
+ private:
+  const map::Map* map_;
+  mutable std::vector<uint64_t> hashes_;
+  mutable std::vector<bool> known_;
+};
+
 class DownlinkEncoder {
  public:
   // The CDR payload of a LandmarkSelection without its variable parts and with a vehicle id of
@@ -153,11 +170,12 @@ class DownlinkEncoder {
   // landmarks of `fill` (the candidates C_k; may be null) that the vehicle's cache holds
   // current take up to as many places, in `fill`'s order: they cost only their ids.
   // `acknowledged` is the request's cache_request_id, `vehicle_budget` its downlink_budget (0:
-  // none), `stamp_ns` its stamp. Returns the indices S_k holds: the kept ones of `ranked` in
-  // ranked order, then the fillers.
+  // none), `stamp_ns` its stamp. `hashes` (optional) holds the records' hashes of `map`.
+  // Returns the indices S_k holds: the kept ones of `ranked` in ranked order, then the fillers.
   std::vector<uint32_t> Encode(const map::Map& map, uint64_t request_id, uint64_t acknowledged, int64_t stamp_ns,
                                uint32_t vehicle_budget, const std::vector<uint32_t>& ranked,
-                               const std::vector<uint32_t>* fill, CacheUpdate* update);
+                               const std::vector<uint32_t>* fill, CacheUpdate* update,
+                               const RecordHashes* hashes = nullptr);
 
   // The mirror of the vehicle's cache as of its last acknowledgement.
   const LandmarkCache& mirror() const { return mirror_; }

@@ -154,6 +154,7 @@ class LandmarkSelector {
   LandmarkSet Gather(const std::vector<uint32_t>& landmarks) const;
 
   std::shared_ptr<const map::Map> map_;
+  std::optional<RecordHashes> record_hashes_;  // of map_, shared by the vehicles' encoders
   std::shared_ptr<const AppearanceClasses> classes_;
   LandmarkSelectorOptions options_;
   uint32_t descriptor_bytes_ = 0;
