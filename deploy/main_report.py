@@ -37,7 +37,7 @@ def sortie(directory, name):
     }
     if play is not None:
         row["online"] = {key: play[key] for key in (
-            "iterations", "localized", "rms_gt_m", "rms_prior_m", "r_sel", "downlink_bytes_per_s",
+            "iterations", "localized", "false_localized", "rms_gt_m", "rms_prior_m", "r_sel", "downlink_bytes_per_s",
             "downlink_bytes_per_iteration", "latency_ms")}
     return row
 
@@ -48,9 +48,10 @@ def line(row):
         online = "not localized online: the map was empty"
     else:
         rms = "%.4f m" % o["rms_gt_m"] if o["rms_gt_m"] is not None else "n/a"
-        online = "localized %3d/%3d  rms_gt %s  downlink %5.1f kB/s  latency p50 %.1f ms p99 %.1f ms" % (
-            o["localized"], o["iterations"], rms, o["downlink_bytes_per_s"] / 1e3, o["latency_ms"]["p50"],
-            o["latency_ms"]["p99"])
+        # false_localized: frames reported localized more than 0.5 m from the truth.
+        online = "localized %3d/%3d (%s false)  rms_gt %s  downlink %5.1f kB/s  latency p50 %.1f ms p99 %.1f ms" % (
+            o["localized"], o["iterations"], o["false_localized"], rms, o["downlink_bytes_per_s"] / 1e3,
+            o["latency_ms"]["p50"], o["latency_ms"]["p99"])
     summarized = " (summarized from %d)" % row["summarized_from"] if row["summarized_from"] else ""
     return "mesh %-28s %s | session %-11s map %d landmarks%s" % (
         row["sortie"], online, row["session_kind"], row["map_landmarks"], summarized)

@@ -85,7 +85,10 @@ void IngestService::OnConfigure(YamlFields& f) {
   if (const YAML::Node* p = f.Find("partitions")) {
     if (!p->IsSequence() || p->size() == 0) f.Fail("partitions", "must be a non-empty list of partition names");
     o.partitions.clear();
-    for (const YAML::Node& n : *p) o.partitions.push_back(n.as<std::string>());
+    for (const YAML::Node& n : *p) {
+      if (!n.IsScalar()) f.Fail("partitions", "must list partition names, not " + DescribeYaml(n));
+      o.partitions.push_back(n.Scalar());
+    }
   }
   mapping::UpdateOptions& u = o.ingest.update;
   f.GetNumber("threshold_m", 1e-6, 100.0, &u.threshold_m);

@@ -234,6 +234,13 @@ TEST(ServiceOptions, BadOptionsNameTheFieldAndExitWithTwo) {
   const auto partitions = run("landmark-selector", "partitions: [{a: 1}]");
   EXPECT_EQ(partitions.exit_code, 2);
   EXPECT_NE(partitions.err.find("partitions must list partition names"), std::string::npos) << partitions.err;
+  const auto ingest_partitions = run("ingest", "partitions: [{a: 1}]");
+  EXPECT_EQ(ingest_partitions.exit_code, 2);
+  EXPECT_NE(ingest_partitions.err.find("partitions must list partition names"), std::string::npos)
+      << ingest_partitions.err;
+  const auto lease = run("landmark-selector", "pool: cloud\npool_lease_s: 0");
+  EXPECT_EQ(lease.exit_code, 2);
+  EXPECT_NE(lease.err.find("pool_lease_s = 0 is out of range"), std::string::npos) << lease.err;
   const auto ratio = run("landmark-selector", "sr: 1.5");
   EXPECT_EQ(ratio.exit_code, 2);
   EXPECT_NE(ratio.err.find("sr = 1.5 is out of range"), std::string::npos) << ratio.err;
