@@ -102,6 +102,7 @@ Json ToJson(const perennial::msg::PoseEstimate& m) {
               {"map_version", m.map_version()},
               {"localized", m.localized()},
               {"relocalization", m.relocalization()},
+              {"verified", m.verified()},
               {"status", m.status()},
               {"prior_map_from_body", ToJson(m.prior_map_from_body())},
               {"map_from_body", ToJson(m.map_from_body())},

@@ -260,6 +260,7 @@ msg::PoseEstimate PoseEstimateFromJson(const json& j) {
   m.map_version = j.at("map_version").get<std::uint64_t>();
   m.localized = j.at("localized").get<bool>();
   m.relocalization = j.at("relocalization").get<bool>();
+  m.verified = j.at("verified").get<bool>();
   m.status = j.at("status").get<std::string>();
   m.prior_map_from_body = PoseFromJson(j.at("prior_map_from_body"));
   m.map_from_body = PoseFromJson(j.at("map_from_body"));
@@ -303,6 +304,7 @@ std::string DifferingFields(const msg::PoseEstimate& a, const msg::PoseEstimate&
   check(a.map_version == b.map_version, "map_version");
   check(a.localized == b.localized, "localized");
   check(a.relocalization == b.relocalization, "relocalization");
+  check(a.verified == b.verified, "verified");
   check(a.status == b.status, "status");
   check(a.prior_map_from_body == b.prior_map_from_body, "prior_map_from_body");
   check(a.map_from_body == b.map_from_body, "map_from_body");

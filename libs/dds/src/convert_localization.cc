@@ -137,6 +137,7 @@ void TopicTraits<msg::PoseEstimate>::ToC(const msg::PoseEstimate& in, CType* out
   out->map_version = in.map_version;
   out->localized = in.localized;
   out->relocalization = in.relocalization;
+  out->verified = in.verified;
   out->status = Borrow(in.status);
   convert::ToC(in.prior_map_from_body, &out->prior_map_from_body);
   convert::ToC(in.map_from_body, &out->map_from_body);
@@ -160,6 +161,7 @@ msg::PoseEstimate TopicTraits<msg::PoseEstimate>::FromC(const CType& in) {
   out.map_version = in.map_version;
   out.localized = in.localized;
   out.relocalization = in.relocalization;
+  out.verified = in.verified;
   out.status = Copy(in.status);
   out.prior_map_from_body = convert::FromC(in.prior_map_from_body);
   out.map_from_body = convert::FromC(in.map_from_body);

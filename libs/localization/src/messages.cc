@@ -187,6 +187,7 @@ msg::PoseEstimate ToMessage(const IterationResult& r, const std::string& vehicle
   m.map_version = static_cast<uint64_t>(r.map_version);
   m.localized = r.localized;
   m.relocalization = r.relocalization;
+  m.verified = r.verified;
   m.status = r.localized ? "" : (r.status.empty() ? "not localized" : r.status);
   m.prior_map_from_body = ToPose(r.prior_map_from_body);
   m.map_from_body = ToPose(r.map_from_body);
@@ -211,6 +212,7 @@ IterationResult FromMessage(const msg::PoseEstimate& m) {
   r.map_version = static_cast<map::MapVersion>(m.map_version);
   r.localized = m.localized;
   r.relocalization = m.relocalization;
+  r.verified = m.verified;
   r.status = m.localized ? std::string(PoseStatusName(PoseStatus::kSuccess)) : m.status;
   r.prior_map_from_body = FromPose(m.prior_map_from_body);
   r.map_from_body = FromPose(m.map_from_body);

@@ -116,6 +116,7 @@ void Put(CdrWriter& w, const PoseEstimate& m) {
   w.Write<std::uint64_t>(m.map_version);
   w.Write<bool>(m.localized);
   w.Write<bool>(m.relocalization);
+  w.Write<bool>(m.verified);
   w.WriteString(m.status);
   Put(w, m.prior_map_from_body);
   Put(w, m.map_from_body);
@@ -137,6 +138,7 @@ void Get(CdrReader& r, PoseEstimate* m) {
   m->map_version = r.Read<std::uint64_t>("PoseEstimate.map_version");
   m->localized = r.Read<bool>("PoseEstimate.localized");
   m->relocalization = r.Read<bool>("PoseEstimate.relocalization");
+  m->verified = r.Read<bool>("PoseEstimate.verified");
   m->status = r.ReadString("PoseEstimate.status");
   Get(r, &m->prior_map_from_body);
   Get(r, &m->map_from_body);

@@ -125,6 +125,7 @@ struct PoseEstimate {
   std::uint64_t map_version = 0;
   bool localized = false;
   bool relocalization = false;
+  bool verified = false;
   std::string status;
   Pose prior_map_from_body;
   Pose map_from_body;

@@ -256,6 +256,7 @@ inline PoseEstimate ExamplePoseEstimate() {
   m.map_version = 3;
   m.localized = true;
   m.relocalization = false;
+  m.verified = true;
   m.prior_map_from_body = ExamplePose(0.2);
   m.map_from_body = ExamplePose(0.21);
   m.covariance = ExampleCovariance(1e-4);
