@@ -17,6 +17,7 @@
 // Sustained: every request sent in the window was answered, and the p99 latency is within one
 // frame period (an answer later than the next frame is late for the loop it serves).
 #include <CLI/CLI.hpp>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -102,6 +103,12 @@ double ProcessCpuSeconds(int pid) {
   return ticks / static_cast<double>(sysconf(_SC_CLK_TCK));
 }
 
+double ThreadCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return std::nan("");
   std::sort(v.begin(), v.end());
@@ -182,7 +189,7 @@ int Run(const Args& args) {
   std::vector<Clock::time_point> due(vehicles.size());
   for (size_t i = 0; i < vehicles.size(); ++i) due[i] = start + period * static_cast<long>(i) / static_cast<long>(vehicles.size());
 
-  std::vector<double> latencies_ms;
+  std::vector<double> latencies_ms, receive_ms;
   uint64_t sent = 0, answered = 0, superseded = 0, refused = 0, payload_bytes = 0;
   std::map<std::string, double> cpu_before;
   bool window_open = false;
@@ -231,7 +238,11 @@ int Run(const Args& args) {
       Vehicle& v = vehicles[it->second];
       if (s.request_id != v.open_request) continue;  // a late answer to a request superseded already
       payload_bytes += pm::Encode(s).size();
+      // What a pose solver does with an answer (conversion, cache update, S_k from the cache), in
+      // this thread's CPU time: the vehicle's share of the downlink.
+      const double receive_start = ThreadCpuSeconds();
       const pl::Selection applied = v.downlink.Receive(pl::FromMessage(s));
+      if (v.open_counts) receive_ms.push_back(1e3 * (ThreadCpuSeconds() - receive_start));
       if (!applied.ok()) ++refused;
       if (v.open_counts) {
         ++answered;
@@ -262,6 +273,7 @@ int Run(const Args& args) {
                         {"cpu_cores", cpu / wall},
                         {"cpu_cores_per_process", per_process},
                         {"bench_cpu_cores", self_cores},
+                        {"vehicle_receive_ms", {{"p50", Percentile(receive_ms, 0.5)}, {"p99", Percentile(receive_ms, 0.99)}}},
                         {"requests", sent},
                         {"answered", answered},
                         {"superseded", superseded},

@@ -17,6 +17,9 @@
 //
 // Two passes over the same path:
 //   step   the selector and the tracker as the loop and the services call them; the figures of the bar.
+//          The selector's answers are also timed apart: the rest is the vehicle's share (in the mesh
+//          the selector runs in the cloud; the pose solver's cache update, which this pass skips,
+//          is measured by bench_fleet as vehicle_receive_ms).
 //   split  the same iteration from the public pieces in pose_tracker.cc's order (candidates,
 //          Ranker::Select, prediction, GuidedMatcher, PoseSolver::Solve, then the same again
 //          around the refined pose with rematch_radius_px, Ranker::Feedback), each timed; it must
@@ -447,6 +450,9 @@ struct IterationRecord {
 struct StepPass {
   std::vector<IterationRecord> records;
   Samples total;
+  // The iteration without the selector's answer (its callback timed apart): the vehicle's share,
+  // what the pose solver does when the selector runs in the cloud.
+  Samples vehicle;
   std::vector<double> reported_ms;  // IterationResult::seconds
 };
 
@@ -477,10 +483,17 @@ StepPass RunStep(const Scene& scene, const SceneOptions& o, const loc::SortieLoc
       odometry.previous_from_current.orientation = motion.rotation;
       tracker.AddOdometry(odometry);
     }
+    Clocks selecting;
     const Clocks start = Clocks::Now();
-    const loc::IterationResult r =
-        tracker.Run(f.frame, [&](const loc::SelectionRequest& request) { return selector.Select("bench", request); });
-    pass.total.Add(Clocks::Now() - start);
+    const loc::IterationResult r = tracker.Run(f.frame, [&](const loc::SelectionRequest& request) {
+      const Clocks asked = Clocks::Now();
+      loc::Selection answer = selector.Select("bench", request);
+      selecting += Clocks::Now() - asked;
+      return answer;
+    });
+    const Clocks whole = Clocks::Now() - start;
+    pass.total.Add(whole);
+    pass.vehicle.Add(whole - selecting);
     pass.reported_ms.push_back(1e3 * r.seconds);
     priors.Close(r.map_from_body);
     last = r.map_from_body;
@@ -818,6 +831,7 @@ int main(int argc, char** argv) {
   const double rate_median_hz = 1e3 / step_cpu.median;
   const double rate_p95_hz = 1e3 / step_cpu.p95;
   const double throughput_hz = 1e3 / step_cpu.mean;
+  const Stats vehicle_cpu = Describe(Steady(step.vehicle, warmup).thread);
   const Stats select_cpu = Describe(Steady(split.select, warmup).thread);
 
   // A working iteration: localized nearly always, and errors far below what the prior carries
@@ -848,6 +862,7 @@ int main(int argc, char** argv) {
   std::fprintf(stderr, "\n  %-26s %8s %8s %8s %8s | %8s | %8s %8s\n", "ms", "cpu med", "cpu p95", "cpu max",
                "cpu mean", "proc med", "wall med", "wall p95");
   PrintRow("the tracker's iteration", step_total);
+  PrintRow("  without the selector", Steady(step.vehicle, warmup));
   PrintRow("split: candidates", Steady(split.candidates, warmup));
   PrintRow("split: Ranker::Select", Steady(split.select, warmup));
   PrintRow("split: gather + predict", Steady(split.predict[0], warmup));
@@ -874,12 +889,14 @@ int main(int argc, char** argv) {
   }
   std::fprintf(stderr,
                "\n  rate (thread CPU): %.0f Hz at the median, %.0f Hz at p95, %.0f Hz mean throughput; bar %.0f Hz: %s\n"
+               "  the vehicle's share (without the selector, which runs in the cloud; the pose solver's cache"
+               " update not included): %.0f Hz at the median, %.0f Hz at p95\n"
                "  paper: > %.0f Hz on a laptop; ratio %.0fx (median)\n"
                "  ranking + selection of %.0f candidates: %.3f ms median, %.3f ms p95 CPU; bar 1 ms: %s\n"
                "  iterations %s\n",
                rate_median_hz, rate_p95_hz, throughput_hz, kBarHz, rate_p95_hz >= kBarHz ? "met (p95)" :
                rate_median_hz >= kBarHz ? "met at the median only" : "NOT met",
-               kPaperHz, rate_median_hz / kPaperHz, quality.candidates.mean, select_cpu.median, select_cpu.p95,
+               1e3 / vehicle_cpu.median, 1e3 / vehicle_cpu.p95, kPaperHz, rate_median_hz / kPaperHz, quality.candidates.mean, select_cpu.median, select_cpu.p95,
                select_cpu.p95 < 1.0 ? "met (p95)" : select_cpu.median < 1.0 ? "met at the median only" : "NOT met",
                working ? "work" : "DO NOT WORK: the timing is not of a working iteration");
 
@@ -913,6 +930,7 @@ int main(int argc, char** argv) {
         {"process_cpu", ToJson(step_process)},
         {"wall", ToJson(step_wall)},
         {"reported_seconds_field", ToJson(Describe(Steady(step.reported_ms, warmup)))}}},
+      {"vehicle_share_ms", Steady(step.vehicle, warmup).ToJsonMs()},
       {"split_ms",
        {{"candidates", Steady(split.candidates, warmup).ToJsonMs()},
         {"select", Steady(split.select, warmup).ToJsonMs()},
