@@ -7,7 +7,7 @@
 //   out  landmark selections, each in its vehicle's partition vehicle/<id>; map requests
 //
 // Selectors scale by instances: each serves the vehicles of its partitions with its own replica.
-// Instances given the same `pool` name share the vehicles instead (service/pool.h: rendezvous
+// Instances given the same `pool` name share the vehicles instead (common/pool.h: rendezvous
 // hashing over the members whose statuses say they hold a map, each within pool_lease_s of its
 // last status): every member reads every request and answers those of the vehicles it owns. A
 // member that dies is dropped when its lease runs out, one that stops (or has no map) at once, and
@@ -28,7 +28,7 @@
 #include "perennial/localization/landmark_selector.h"
 #include "perennial/service/map_replica.h"
 #include "perennial/service/node.h"
-#include "perennial/service/pool.h"
+#include "perennial/common/pool.h"
 
 namespace perennial::services {
 
@@ -68,7 +68,7 @@ class LandmarkSelectorService : public service::Node {
   uint64_t maps_installed_ = 0;
   std::string pool_name_;          // empty: no pool, every request of the partitions is answered
   double pool_lease_s_ = 3.0;
-  std::optional<service::Pool> pool_;
+  std::optional<Pool> pool_;
   std::optional<dds::Topic<msg::ServiceStatus>> status_topic_;
   std::optional<dds::Reader<msg::ServiceStatus>> statuses_;
   uint64_t left_to_pool_ = 0;      // requests of vehicles another member owns

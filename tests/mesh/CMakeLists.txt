@@ -6,7 +6,7 @@ foreach(src IN LISTS MESH_TESTS)
   get_filename_component(name ${src} NAME_WE)
   string(REGEX REPLACE "_test$" "" name ${name})
   perennial_add_test(mesh_${name} SOURCES ${src}
-    LINK perennial::dds perennial::io perennial::localization perennial::service perennial_idl nlohmann_json::nlohmann_json
+    LINK perennial::dds perennial::io perennial::localization perennial::common perennial_idl nlohmann_json::nlohmann_json
     LABELS mesh)
   add_dependencies(test_mesh_${name} perennial perennial-map-store perennial-landmark-selector
                    perennial-pose-solver perennial-odometry perennial-ingest perennial-summarizer

@@ -32,7 +32,7 @@
 #include "perennial/dds/topic.h"
 #include "perennial/dds/topics.h"
 #include "perennial/map/map_store.h"
-#include "perennial/service/pool.h"
+#include "perennial/common/pool.h"
 #include "perennial/testing/child_process.h"
 #include "perennial/testing/command.h"
 #include "perennial/testing/data.h"
@@ -75,7 +75,7 @@ TEST(Fleet, AKilledSelectorsVehiclesMoveToTheOtherSelectorOfThePool) {
   // Two vehicles that the pool splits: car-1 and the first car-<k> the other selector owns (the
   // owners follow from the names alone, as every member computes them).
   const std::string a = "landmark-selector-a", b = "landmark-selector-b";
-  service::Pool pool(a, 1'000'000'000);
+  Pool pool(a, 1'000'000'000);
   pool.SetSelfServing(true);
   pool.Announce(b, true, 0);
   const std::string first = "car-1", first_owner = pool.Owner(first, 0);

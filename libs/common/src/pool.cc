@@ -1,6 +1,6 @@
-#include "perennial/service/pool.h"
+#include "perennial/common/pool.h"
 
-namespace perennial::service {
+namespace perennial {
 
 uint64_t RendezvousWeight(std::string_view member, std::string_view key) {
   uint64_t h = 1469598103934665603ull;  // FNV-1a 64
@@ -55,4 +55,4 @@ std::string Pool::Owner(std::string_view key, int64_t now_ns) const {
   return *best;
 }
 
-}  // namespace perennial::service
+}  // namespace perennial

@@ -1,6 +1,6 @@
-// service::Pool: members that share keys by rendezvous hashing agree on one owner per key with no
+// Pool: members that share keys by rendezvous hashing agree on one owner per key with no
 // coordinator, and a member that joins or leaves moves only the keys it wins or held.
-#include "perennial/service/pool.h"
+#include "perennial/common/pool.h"
 
 #include <gtest/gtest.h>
 
@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-namespace perennial::service {
+namespace perennial {
 namespace {
 
 constexpr int64_t kLease = 3'000'000'000;  // 3 s
@@ -97,4 +97,4 @@ TEST(Pool, WeightsDependOnBothMemberAndKey) {
 }
 
 }  // namespace
-}  // namespace perennial::service
+}  // namespace perennial

@@ -10,14 +10,15 @@
 // live while it can serve. With no live member at all, every member owns every key: somebody
 // still answers, and says why it cannot serve.
 //
-// DDS-free: the service feeds it what its status reader took, and the clock.
+// DDS-free: a service feeds it what its status reader took, and the clock (the landmark
+// selector's `pool` option).
 #include <cstdint>
 #include <map>
 #include <string>
 #include <string_view>
 #include <vector>
 
-namespace perennial::service {
+namespace perennial {
 
 // The rendezvous weight of `key` for `member` (FNV-1a of both, finalized by splitmix64).
 uint64_t RendezvousWeight(std::string_view member, std::string_view key);
@@ -48,4 +49,4 @@ class Pool {
   std::map<std::string, int64_t> peers_;  // serving peers: the local time of their last announcement
 };
 
-}  // namespace perennial::service
+}  // namespace perennial
