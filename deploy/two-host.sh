@@ -109,7 +109,7 @@ counters() {
   ip -n "$NS_C" -s -j link show dev "$IF_C" | "$PY" -c '
 import json, sys
 s = json.load(sys.stdin)[0]["stats64"]
-print(s["tx"]["bytes"], s["rx"]["bytes"], s["tx"]["packets"], s["rx"]["packets"])'
+print(s["tx"]["bytes"], s["rx"]["bytes"])'
 }
 shaper() {  # what each tbf passed and dropped: downlink bytes, drops; uplink bytes, drops
   local q='import json,sys; q=json.load(sys.stdin)[0]; print(q["bytes"], q["drops"])'
@@ -134,14 +134,14 @@ PIDS+=($!)
 
 # Discovery: the services of both hosts announce themselves and their endpoints to every
 # participant across the link (unicast: one copy per remote participant). It is done when the
-# link falls quiet: less than IDLE_BYTES in both directions over 2 s (the services' periodic
+# link falls quiet: less than IDLE_BYTES in the two directions together over 2 s (the services' periodic
 # statuses and Cyclone's lease renewals are a few hundred bytes a second).
 IDLE_BYTES=4000
 step "discovery across the link (done when it carries < $IDLE_BYTES bytes in 2 s)"
-read -r D0 U0 _ _ < <(counters)
+read -r D0 U0 < <(counters)
 while :; do
   sleep 2
-  read -r D1 U1 _ _ < <(counters)
+  read -r D1 U1 < <(counters)
   NOW=$(date +%s.%N)
   if "$PY" -c "import sys; sys.exit(0 if $NOW - $T0 > 4 and ($D1 - $D0) + ($U1 - $U0) < $IDLE_BYTES else 1)"; then break; fi
   if "$PY" -c "import sys; sys.exit(0 if $NOW - $T0 > 300 else 1)"; then
@@ -150,7 +150,7 @@ while :; do
   D0=$D1; U0=$U1
 done
 READY=$NOW
-read -r DISC_DOWN DISC_UP _ _ < <(counters)
+read -r DISC_DOWN DISC_UP < <(counters)
 read -r DISC_TBF_DOWN DISC_DROP_DOWN DISC_TBF_UP DISC_DROP_UP < <(shaper)
 step "discovery quiet after $("$PY" -c "print(round($READY - $T0, 1))") s: $DISC_DOWN bytes down, $DISC_UP up"
 
@@ -160,7 +160,7 @@ ip netns exec "$NS_V" env PERENNIAL_DDS_INTERFACE="$IF_V" PERENNIAL_CLOUD_PEER=$
   --ranking frank --sr 0.2 --out "$OUT/play.json" > "$OUT/play.summary.json" 2> "$OUT/play.log" \
   || { cat "$OUT/play.log" >&2; echo "two-host: play failed" >&2; exit 1; }
 T1=$(date +%s.%N)
-read -r END_DOWN END_UP _ _ < <(counters)
+read -r END_DOWN END_UP < <(counters)
 read -r TBF_DOWN DROP_DOWN TBF_UP DROP_UP < <(shaper)
 
 REPORT=$("$PY" - "$OUT" "$T0" "$READY" "$T1" "$DISC_DOWN" "$DISC_UP" "$END_DOWN" "$END_UP" "$DROP_DOWN" "$DROP_UP" \

@@ -13,10 +13,11 @@ services:
     service: map-store
     options: {map: /var/lib/perennial/map.db}   # systemd's StateDirectory; --map overrides it
   # max_landmarks 1800 (m of Ω(f, sr, m), IROS 2016's): a fleet's selector. On the City against a
-  # one-session map (22,745 candidates, 4,549 selected uncapped) the cap keeps every frame
-  # localized at 7-10 mm instead of 5-8 mm, cuts the vehicle's iteration from 6.8 to 4.0 ms and its
-  # downlink from 26.8 to 20.9 kB/s, and lets one core of map store and selector serve 50 vehicles
-  # at 12.5 Hz (p99 3.4 ms) where uncapped it serves 25 (bench/fleet/README.md).
+  # one-session map (sortie 01: 13,986 candidates at the median, 3,130 selected on average
+  # uncapped) the cap keeps every frame localized at 7-10 mm instead of 5-8 mm, cuts localize's
+  # iteration from 6.8 to 4.0 ms and the downlink from 26.8 to 20.9 kB/s, and lets one core of
+  # map store and selector serve 50 vehicles at 12.5 Hz (p99 3.6 ms) where uncapped it serves 25
+  # (bench/fleet/README.md).
   - name: landmark-selector
     service: landmark-selector
     options: {max_landmarks: 1800}

@@ -79,7 +79,8 @@ void VehicleLink::WaitForMesh(const dds::WriterBase& input, std::string_view lis
       }
     }
     // Seeing the selector is not enough across a link: the pose solver's request writer must
-    // have matched a selector's reader (its first request would be lost otherwise). The selector
+    // have matched a selector's reader (else the first request waits for discovery, and its
+    // frame's selection timeout runs out meanwhile). The selector
     // makes a vehicle's selection writer at its first request; the selection topic's durability
     // hands the answer to a reader that matches after it was written.
     const nlohmann::json solver = PoseSolverDetail();

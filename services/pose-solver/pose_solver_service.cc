@@ -141,8 +141,9 @@ nlohmann::json PoseSolverService::Detail() const {
           {"begun_without_fix", begun_without_fix_},
           {"odometry_gaps", odometry_gaps_},
           {"has_rig", rig_.has_value()},
-          // What discovery matched: a request written before a selector's reader matched is lost
-          // (the topic is volatile), so a player waits for requests_matched. A selector makes its
+          // What discovery matched: a request written before a selector's reader matched waits
+          // for discovery to reach it (the topic latches it), and its frame's wait for an answer
+          // runs meanwhile, so a player waits for requests_matched. A selector makes its
           // selection writer for a vehicle at the vehicle's first request.
           {"requests_matched", io_ ? io_->request.MatchedReaders() : 0},
           {"selections_matched", io_ ? io_->selection.MatchedWriters() : 0}};

@@ -137,10 +137,9 @@ struct DownlinkStats {
   uint64_t over_budget = 0;      // answers whose fixed part alone exceeded the bucket
 };
 
-// The selector's end for one vehicle.
 // The record hash of each landmark of one map, by landmark index, computed on first use. The
 // selector keeps one per map version for every vehicle's encoder: each encoder hashed every
-// record of every answer before (bench/fleet: 23 % of a loaded selector's time).
+// record of every answer before (bench/fleet: RecordHash was 11 % of a loaded selector's time).
 class RecordHashes {
  public:
   // Keeps `map` by reference: its owner makes a new one when the map changes.
@@ -155,6 +154,7 @@ class RecordHashes {
   mutable std::vector<bool> known_;
 };
 
+// The selector's end for one vehicle.
 class DownlinkEncoder {
  public:
   // The CDR payload of a LandmarkSelection without its variable parts and with a vehicle id of
