@@ -1,6 +1,7 @@
 // perennial ingest --map MAP --sortie FILE [...]: the map update of a returned sortie (offline
 // localization, rich or observation session), then the summarization back to the budget after a
 // rich session when --budget is given (the ingest library does both; this parses and prints).
+#include <csignal>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -26,6 +27,7 @@ struct IngestArgs {
   int keypoints = features::ExtractorOptions{}.max_keypoints;
   bool no_adjustment = false;
   bool quiet = false;
+  bool stop_after_commit = false;
 };
 
 void RunIngest(const IngestArgs& a) {
@@ -50,6 +52,9 @@ void RunIngest(const IngestArgs& a) {
   }
   // A run after one that died finishes its work and applies nothing twice (ingest.h).
   options.commit_id = ingest::SortieCommitId(a.sortie, a.frames);
+  // The crash test's kill point: stopped here, the process is killed with its commits in the map's
+  // write-ahead log, which closing the map would have checkpointed and removed.
+  if (a.stop_after_commit) options.after_commits = [] { ::raise(SIGSTOP); };
   std::string why;
   if (!options.Check(&why)) throw InputError(why);
   const ingest::IngestResult result = ingest::IngestFile(a.map, a.sortie, options);
@@ -83,6 +88,9 @@ void RegisterIngestCommands(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--no-adjustment", a->no_adjustment, "skip the bundle adjustment of a rich session");
   cmd->add_flag("--quiet", a->quiet, "no progress on stderr");
+  cmd->add_flag("--stop-after-commit", a->stop_after_commit,
+                "for crash tests: stop the process (SIGSTOP) once its commits are made, before the map is closed")
+      ->group("");  // hidden from --help
   cmd->callback([a] { RunIngest(*a); });
 }
 

@@ -42,15 +42,18 @@ fs::path SortieStartingWith(const fs::path& dir, const std::string& prefix) {
   return {};
 }
 
-// Starts `perennial ingest --quiet --map MAP --sortie SORTIE` with its output sent to `log`.
+// Starts `perennial ingest --quiet --stop-after-commit --map MAP --sortie SORTIE` with its output
+// sent to `log`. The ingest stops itself (SIGSTOP) once its commits are made, before it closes the
+// map, so a kill is never too late: a loaded machine could otherwise let it commit, checkpoint its
+// log and exit between two of the test's polls.
 pid_t StartIngest(const std::string& bin, const fs::path& map, const fs::path& sortie,
                   const fs::path& log) {
   const pid_t child = fork();
   if (child == 0) {
     const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     if (fd < 0 || dup2(fd, 1) < 0 || dup2(fd, 2) < 0) _exit(126);
-    execl(bin.c_str(), bin.c_str(), "ingest", "--quiet", "--map", map.c_str(), "--sortie",
-          sortie.c_str(), static_cast<char*>(nullptr));
+    execl(bin.c_str(), bin.c_str(), "ingest", "--quiet", "--stop-after-commit", "--map", map.c_str(),
+          "--sortie", sortie.c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
   return child;
@@ -109,7 +112,7 @@ bool WalHasCommit(const fs::path& wal, uint64_t* scanned) {
 }
 
 // An ingest into its own copy of the previous map, SIGKILLed at the first poll at which `due`
-// says so.
+// says so, or where it stopped itself after its commits when no poll saw `due` before.
 struct KilledIngest {
   std::string name;
   fs::path map;
@@ -117,6 +120,8 @@ struct KilledIngest {
   pid_t pid = -1;
   bool running = true;
   bool killed = false;
+  bool stopped_after_commit = false;  // killed where it stopped itself, not at a poll
+  bool due_when_stopped = false;      // `due` held then
   int status = 0;
 };
 
@@ -155,6 +160,7 @@ TEST(IngestKill, AKilledIngestLeavesThePreviousOrTheNextVersionIntact) {
   //    transaction is then whole (the next version); one committed in parts is caught between them.
   const fs::path night = SortieStartingWith(dir / "sim", "sortie_04");
   const pid_t reference = StartIngest(bin, reference_map, night, dir / "reference.log");
+  // The uninterrupted ingest stops too: it is resumed until it exits (below).
   ASSERT_GE(reference, 0);
   uint64_t scanned = 0;
   std::vector<KilledIngest> runs;
@@ -165,24 +171,37 @@ TEST(IngestKill, AKilledIngestLeavesThePreviousOrTheNextVersionIntact) {
     run.pid = StartIngest(bin, run.map, night, dir / (run.name + ".log"));
     ASSERT_GE(run.pid, 0);
   }
+  const auto kill_run = [](KilledIngest& run) {
+    kill(run.pid, SIGKILL);
+    waitpid(run.pid, &run.status, 0);
+    run.running = false;
+    run.killed = true;
+  };
   for (size_t running = runs.size(); running > 0;) {
     for (KilledIngest& run : runs) {
       if (!run.running) continue;
-      if (waitpid(run.pid, &run.status, WNOHANG) == run.pid) {  // finished before its kill was due
+      const pid_t changed = waitpid(run.pid, &run.status, WNOHANG | WUNTRACED);
+      if (changed == run.pid && WIFSTOPPED(run.status)) {  // after its commits, before closing
+        run.stopped_after_commit = true;
+        run.due_when_stopped = run.due();
+        kill_run(run);
+        --running;
+      } else if (changed == run.pid) {  // it ended without reaching its commits
         run.running = false;
         --running;
       } else if (run.due()) {
-        kill(run.pid, SIGKILL);
-        waitpid(run.pid, &run.status, 0);
-        run.running = false;
-        run.killed = true;
+        kill_run(run);
         --running;
       }
     }
     std::this_thread::sleep_for(std::chrono::microseconds(200));  // polling files, not timing kills
   }
   int reference_status = 0;
-  ASSERT_EQ(waitpid(reference, &reference_status, 0), reference);
+  ASSERT_EQ(waitpid(reference, &reference_status, WUNTRACED), reference);
+  if (WIFSTOPPED(reference_status)) {
+    kill(reference, SIGCONT);
+    ASSERT_EQ(waitpid(reference, &reference_status, 0), reference);
+  }
   ASSERT_TRUE(WIFEXITED(reference_status) && WEXITSTATUS(reference_status) == 0)
       << "the uninterrupted ingest failed (" << Ended(reference_status)
       << "): " << ReadText(dir / "reference.log");
@@ -192,12 +211,19 @@ TEST(IngestKill, AKilledIngestLeavesThePreviousOrTheNextVersionIntact) {
 
   for (const KilledIngest& run : runs) {
     SCOPED_TRACE("the ingest killed " + run.name);
-    EXPECT_TRUE(run.killed) << "the ingest finished (" << Ended(run.status)
-                            << ") before its kill was due: " << ReadText(dir / (run.name + ".log"));
+    ASSERT_TRUE(run.killed) << "the ingest ended (" << Ended(run.status)
+                            << ") before its commits: " << ReadText(dir / (run.name + ".log"));
+    // Stopped after its commits with the map open, its log holds them (WalHasCommit's reading of
+    // the log is checked here: a "committed" kill that never saw a commit frame would be vacuous).
+    if (run.stopped_after_commit) {
+      EXPECT_TRUE(run.due_when_stopped);
+    }
     const Content after = Read(run.map);  // SQLite's integrity check and the map's invariants
     ASSERT_TRUE(after.version == previous.version || after.version == next.version)
         << previous.version << " -> " << after.version;
-    std::cerr << "ingest killed " << run.name << ": the map is at version " << after.version
+    std::cerr << "ingest killed " << run.name
+              << (run.stopped_after_commit ? " (where it stopped after its commits)" : " (at a poll)")
+              << ": the map is at version " << after.version
               << " (" << (after.version == previous.version ? "previous" : "next") << "), "
               << after.data.sessions.size() << " sessions, " << after.data.vertices.size()
               << " vertices, " << after.data.landmarks.size() << " landmarks\n";

@@ -100,6 +100,7 @@ IngestResult Ingest(map::MapStore& store, const std::filesystem::path& sortie, c
   IngestResult result;
   if (Resume(store, options, &result)) {
     Finish(store, options, &result);
+    if (options.after_commits) options.after_commits();
     return result;
   }
   const mapping::UpdateOptions update = UpdateOf(options);
@@ -112,6 +113,7 @@ IngestResult Ingest(map::MapStore& store, const std::filesystem::path& sortie, c
     }
   }
   Finish(store, options, &result);
+  if (options.after_commits) options.after_commits();
   return result;
 }
 
@@ -126,6 +128,7 @@ IngestResult IngestFile(const std::filesystem::path& map, const std::filesystem:
   result.update = mapping::UpdateMapFile(map, sortie, UpdateOf(options));
   map::MapStore store = map::MapStore::Open(map, map::OpenMode::kOpenExisting);
   Finish(store, options, &result);
+  if (options.after_commits) options.after_commits();
   return result;
 }
 

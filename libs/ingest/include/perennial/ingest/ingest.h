@@ -16,6 +16,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -43,6 +44,10 @@ struct IngestOptions {
   // mapping::UpdateOptions::commit_id) and "<commit_id>/summary" (the removal), and the steps the
   // map holds committed under them already are not done again (see above).
   std::string commit_id;
+  // Called once the ingest's commits are made, with the map still open (its write-ahead log not
+  // yet checkpointed): a crash test's deterministic kill point (`perennial ingest
+  // --stop-after-commit`). Unset: nothing.
+  std::function<void()> after_commits;
 
   // The options the summarization runs with.
   summarization::SummarizerOptions Summarization() const;
