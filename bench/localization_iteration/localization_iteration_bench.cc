@@ -873,19 +873,19 @@ int main(int argc, char** argv) {
   PrintRow("split: re-match Solve", Steady(split.solve[1], warmup));
   PrintRow("split: Ranker::Feedback", Steady(split.feedback, warmup));
   PrintRow("split: total", Steady(split.total, warmup));
-  Stats ransac[2], refine[2], matches[2], ransac_iterations[2], rounds[2], ceres_iterations[2];
+  Stats ransac[2], refine[2], matches[2], ransac_iterations[2], rounds[2], refinement_steps[2];
   for (int p = 0; p < 2; ++p) {
     ransac[p] = Describe(Steady(split.ransac_ms[p], warmup));
     refine[p] = Describe(Steady(split.refine_ms[p], warmup));
     matches[p] = Describe(Steady(split.matches[p], warmup));
     ransac_iterations[p] = Describe(Steady(split.ransac_iterations[p], warmup));
     rounds[p] = Describe(Steady(split.refinement_rounds[p], warmup));
-    ceres_iterations[p] = Describe(Steady(split.refinement_iterations[p], warmup));
+    refinement_steps[p] = Describe(Steady(split.refinement_iterations[p], warmup));
     std::fprintf(stderr,
                  "  %s: %.0f matches, solver wall RANSAC %.3f ms (%.1f hypotheses), refinement %.3f ms "
-                 "(%.2f rounds, %.1f Ceres iterations)\n",
+                 "(%.2f rounds, %.1f refinement steps)\n",
                  p == 0 ? "around the prior  " : "re-match (refined)", matches[p].mean, ransac[p].median,
-                 ransac_iterations[p].mean, refine[p].median, rounds[p].mean, ceres_iterations[p].mean);
+                 ransac_iterations[p].mean, refine[p].median, rounds[p].mean, refinement_steps[p].mean);
   }
   std::fprintf(stderr,
                "\n  rate (thread CPU): %.0f Hz at the median, %.0f Hz at p95, %.0f Hz mean throughput; bar %.0f Hz: %s\n"
@@ -948,10 +948,10 @@ int main(int argc, char** argv) {
         {"rematch_solver_refinement_wall", ToJson(refine[1])},
         {"ransac_iterations", ToJson(ransac_iterations[0])},
         {"refinement_rounds", ToJson(rounds[0])},
-        {"refinement_iterations", ToJson(ceres_iterations[0])},
+        {"refinement_iterations", ToJson(refinement_steps[0])},
         {"rematch_ransac_iterations", ToJson(ransac_iterations[1])},
         {"rematch_refinement_rounds", ToJson(rounds[1])},
-        {"rematch_refinement_iterations", ToJson(ceres_iterations[1])},
+        {"rematch_refinement_iterations", ToJson(refinement_steps[1])},
         {"feedback", Steady(split.feedback, warmup).ToJsonMs()},
         {"total", Steady(split.total, warmup).ToJsonMs()},
         {"rematch_radius_px", options.tracker.rematch_radius_px}}},

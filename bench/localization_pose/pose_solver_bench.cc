@@ -120,7 +120,7 @@ struct Config {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Pose solver benchmark: OpenGV GP3P RANSAC + Ceres refinement on a 4-fisheye rig"};
+  CLI::App app{"Pose solver benchmark: OpenGV GP3P RANSAC + Levenberg-Marquardt refinement on a 4-fisheye rig"};
   int solves = 200;
   double noise_px = 0.5;
   std::string json_path =

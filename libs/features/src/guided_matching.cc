@@ -58,6 +58,11 @@ GuidedMatcher::GuidedMatcher(const msg::CameraFeatures& features, double cell_si
   keypoints_by_cell_.resize(n);
   std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
   for (std::size_t i = 0; i < n; ++i) keypoints_by_cell_[fill[cell[i]]++] = static_cast<std::uint32_t>(i);
+  xy_by_cell_.resize(n);
+  for (std::size_t j = 0; j < n; ++j) {
+    const std::uint32_t k = keypoints_by_cell_[j];
+    xy_by_cell_[j] = {static_cast<double>(features.x[k]), static_cast<double>(features.y[k])};
+  }
 }
 
 void GuidedMatcher::KeypointsNear(const Eigen::Vector2d& center, double radius,
@@ -74,15 +79,15 @@ void GuidedMatcher::KeypointsNear(const Eigen::Vector2d& center, double radius,
   const int r0 = std::max(0, static_cast<int>(std::floor(y0)));
   const int r1 = std::min(rows_ - 1, static_cast<int>(std::floor(y1)));
   const double r2 = radius * radius;
+  // Cells c0..c1 of a grid row are consecutive in the cell order, so their keypoints are one
+  // range, scanned with their coordinates laid out beside them.
   for (int r = r0; r <= r1; ++r) {
-    for (int c = c0; c <= c1; ++c) {
-      const std::size_t cell = static_cast<std::size_t>(r) * cols_ + c;
-      for (std::uint32_t j = cell_start_[cell]; j < cell_start_[cell + 1]; ++j) {
-        const std::uint32_t k = keypoints_by_cell_[j];
-        const double dx = features_->x[k] - center.x();
-        const double dy = features_->y[k] - center.y();
-        if (dx * dx + dy * dy <= r2) out->push_back(k);
-      }
+    const std::size_t row = static_cast<std::size_t>(r) * cols_;
+    const std::uint32_t end = cell_start_[row + c1 + 1];
+    for (std::uint32_t j = cell_start_[row + c0]; j < end; ++j) {
+      const double dx = xy_by_cell_[j][0] - center.x();
+      const double dy = xy_by_cell_[j][1] - center.y();
+      if (dx * dx + dy * dy <= r2) out->push_back(keypoints_by_cell_[j]);
     }
   }
 }

@@ -1,8 +1,5 @@
 #include "perennial/localization/pose_solver.h"
 
-#include <ceres/ceres.h>
-#include <ceres/manifold.h>
-
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
@@ -18,9 +15,11 @@
 #include <sstream>
 
 #include "perennial/common/error.h"
-#include "perennial/localization/pose_solver_residual.h"
+#include "perennial/localization/pose_refinement.h"
 
 namespace perennial::localization {
+
+using geometry::Skew;
 
 namespace {
 
@@ -84,48 +83,6 @@ class FastAbsolutePoseProblem final : public AbsolutePoseSacProblem {
   const std::vector<Eigen::Vector3d> camera_centres_in_body_;
 };
 
-class ReprojectionCost final : public ceres::SizedCostFunction<2, 4, 3> {
- public:
-  ReprojectionCost(const geometry::Camera& camera, const geometry::Rigid3d& camera_from_body,
-                   const Eigen::Vector3d& point_in_map, const Eigen::Vector2d& pixel)
-      : camera_(camera),
-        camera_from_body_(camera_from_body),
-        point_in_map_(point_in_map),
-        pixel_(pixel) {}
-
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override {
-    Eigen::Vector2d residual;
-    Eigen::Matrix<double, 2, 4> jacobian_rotation;
-    Eigen::Matrix<double, 2, 3> jacobian_translation;
-    const bool want_rotation = jacobians != nullptr && jacobians[0] != nullptr;
-    const bool want_translation = jacobians != nullptr && jacobians[1] != nullptr;
-    if (!PoseReprojectionResidual(camera_, camera_from_body_, point_in_map_, pixel_, parameters[0],
-                                  parameters[1], &residual,
-                                  want_rotation ? &jacobian_rotation : nullptr,
-                                  want_translation ? &jacobian_translation : nullptr)) {
-      return false;
-    }
-    residuals[0] = residual.x();
-    residuals[1] = residual.y();
-    if (want_rotation) {
-      Eigen::Map<Eigen::Matrix<double, 2, 4, Eigen::RowMajor>> out(jacobians[0]);
-      out = jacobian_rotation;
-    }
-    if (want_translation) {
-      Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> out(jacobians[1]);
-      out = jacobian_translation;
-    }
-    return true;
-  }
-
- private:
-  const geometry::Camera& camera_;
-  const geometry::Rigid3d& camera_from_body_;
-  const Eigen::Vector3d point_in_map_;
-  const Eigen::Vector2d pixel_;
-};
-
 opengv::transformation_t ToOpenGv(const geometry::Rigid3d& map_from_body) {
   opengv::transformation_t model;
   model.leftCols<3>() = map_from_body.RotationMatrix();
@@ -142,12 +99,6 @@ std::optional<geometry::Rigid3d> FromOpenGv(const opengv::transformation_t& mode
     return std::nullopt;
   }
   return geometry::Rigid3d(Eigen::Quaterniond(rotation).normalized(), model.col(3));
-}
-
-Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
-  return m;
 }
 
 // What the pose solve works on: the correspondences with a bearing, and the rig's extrinsics.
@@ -363,17 +314,20 @@ PoseSolverSummary PoseSolver::Solve(
 
   // ---- refinement and re-classification ----
   const Clock::time_point refine_start = Clock::now();
-  const geometry::Rigid3d body_from_map = hypothesis->Inverse();
-  double rotation[4] = {body_from_map.rotation.x(), body_from_map.rotation.y(),
-                        body_from_map.rotation.z(), body_from_map.rotation.w()};
-  double translation[3] = {body_from_map.translation.x(), body_from_map.translation.y(),
-                           body_from_map.translation.z()};
-
-  auto residual_of = [&](int u, Eigen::Vector2d* residual) {
+  geometry::Rigid3d body_from_map = hypothesis->Inverse();
+  std::vector<ReprojectionTerm> terms(summary.num_usable);
+  for (int u = 0; u < summary.num_usable; ++u) {
     const PoseCorrespondence& c = correspondences[usable.index[u]];
-    return PoseReprojectionResidual(rig_.at(c.camera_index).camera,
-                                    camera_from_body[c.camera_index], c.point_in_map, c.pixel,
-                                    rotation, translation, residual, nullptr, nullptr);
+    ReprojectionTerm& term = terms[u];
+    term.camera = &rig_.at(c.camera_index).camera;
+    term.camera_from_body_rotation = camera_from_body[c.camera_index].RotationMatrix();
+    term.camera_from_body_translation = camera_from_body[c.camera_index].translation;
+    term.point_in_map = c.point_in_map;
+    term.pixel = c.pixel;
+  }
+  Eigen::Matrix3d body_from_map_rotation = body_from_map.RotationMatrix();
+  auto residual_of = [&](int u, Eigen::Vector2d* residual) {
+    return TermResidual(terms[u], body_from_map_rotation, body_from_map.translation, residual);
   };
   auto classify = [&]() {
     std::vector<int> inliers;
@@ -388,58 +342,34 @@ PoseSolverSummary PoseSolver::Solve(
 
   std::vector<int> inliers = hypothesis_inliers;
   if (options_.refine) {
-    ceres::EigenQuaternionManifold quaternion_manifold;
-    std::unique_ptr<ceres::LossFunction> loss;
-    if (options_.loss == RobustLoss::kHuber) {
-      loss = std::make_unique<ceres::HuberLoss>(options_.loss_scale_px);
-    } else {
-      loss = std::make_unique<ceres::CauchyLoss>(options_.loss_scale_px);
-    }
-    ceres::Problem::Options problem_options;
-    problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    ceres::Solver::Options solver_options;
-    // Six unknowns: the 6 x 6 normal equations are the cheapest exact solve (QR of the 2N x 6
-    // Jacobian measured no more accurate on these well-conditioned problems, and 3 % slower).
-    solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-    solver_options.max_num_iterations = options_.max_refinement_iterations;
-    solver_options.num_threads = 1;
-    solver_options.logging_type = ceres::SILENT;
-    // Noisy input stops on the relative cost change (Ceres's default 1e-6) after 2-3 steps.
-    // Exact input keeps shrinking the cost by orders of magnitude per step, so it stops on the
-    // step size instead: Ceres's default 1e-8 relative to poses ~300 m from the map origin left
-    // 6e-8 m of error in the tests; 1e-12 lets it reach round-off at no measurable cost.
-    solver_options.parameter_tolerance = 1e-12;
-
+    PoseRefinementOptions refinement;
+    refinement.loss = options_.loss;
+    refinement.loss_scale_px = options_.loss_scale_px;
+    refinement.max_iterations = options_.max_refinement_iterations;
+    // Noisy input stops on the relative cost change (1e-6) after 2-3 steps. Exact input keeps
+    // shrinking the cost by orders of magnitude per step, so it stops on the step size instead:
+    // 1e-8 relative to poses ~300 m from the map origin left 6e-8 m of error in the tests; 1e-12
+    // lets it reach round-off at no measurable cost.
+    refinement.parameter_tolerance = 1e-12;
     for (int round = 0; round < options_.max_refinement_rounds; ++round) {
-      ceres::Problem ceres_problem(problem_options);
+      std::vector<int> active;
+      active.reserve(inliers.size());
       Eigen::Vector2d residual;
-      int residuals = 0;
       for (int u : inliers) {
-        if (!residual_of(u, &residual)) continue;  // no residual at the start: Ceres cannot begin
-        const PoseCorrespondence& c = correspondences[usable.index[u]];
-        ceres_problem.AddResidualBlock(
-            new ReprojectionCost(rig_.at(c.camera_index).camera, camera_from_body[c.camera_index],
-                                 c.point_in_map, c.pixel),
-            loss.get(), rotation, translation);
-        ++residuals;
+        if (residual_of(u, &residual)) active.push_back(u);  // no residual at the start: none to refine
       }
-      if (residuals < needed) {  // most inliers project outside the model: reported below
+      if (static_cast<int>(active.size()) < needed) {  // most inliers project outside the model: reported below
         inliers = classify();
         break;
       }
-      ceres_problem.SetManifold(rotation, &quaternion_manifold);
-      ceres::Solver::Summary ceres_summary;
-      ceres::Solve(solver_options, &ceres_problem, &ceres_summary);
+      const PoseRefinementResult refined = RefinePose(terms, active, refinement, &body_from_map);
+      body_from_map_rotation = body_from_map.RotationMatrix();
       ++summary.refinement_rounds;
-      summary.refinement_iterations += static_cast<int>(ceres_summary.iterations.size());
-      summary.final_cost = ceres_summary.final_cost;
-      const bool finite = Eigen::Map<const Eigen::Vector4d>(rotation).allFinite() &&
-                          Eigen::Map<const Eigen::Vector3d>(translation).allFinite();
-      if (ceres_summary.termination_type == ceres::FAILURE || !finite) {
+      summary.refinement_iterations += refined.iterations;
+      summary.final_cost = refined.final_cost;
+      if (!refined.ok || !body_from_map.rotation.coeffs().allFinite() || !body_from_map.translation.allFinite()) {
         summary.refinement_seconds = SecondsSince(refine_start);
-        return fail(PoseStatus::kRefinementFailed,
-                    "Ceres refinement failed: " + ceres_summary.message);
+        return fail(PoseStatus::kRefinementFailed, "the refinement failed: " + refined.message);
       }
       std::vector<int> reclassified = classify();
       const bool changed = reclassified != inliers;
@@ -449,17 +379,11 @@ PoseSolverSummary PoseSolver::Solve(
   } else {
     inliers = classify();
   }
-  summary.map_from_body =
-      geometry::Rigid3d(
-          Eigen::Quaterniond(rotation[3], rotation[0], rotation[1], rotation[2]).normalized(),
-          Eigen::Vector3d(translation[0], translation[1], translation[2]))
-          .Inverse();
+  summary.map_from_body = body_from_map.Inverse();
 
   // ---- inlier statistics and observability ----
   double squared_sum = 0.0;
   Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Zero();
-  const Eigen::Matrix3d body_from_map_rotation =
-      summary.map_from_body.rotation.conjugate().toRotationMatrix();
   for (int u : inliers) {
     const PoseCorrespondence& c = correspondences[usable.index[u]];
     Eigen::Vector2d residual;

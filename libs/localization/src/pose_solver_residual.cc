@@ -2,15 +2,7 @@
 
 namespace perennial::localization {
 
-namespace {
-
-Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
-  return m;
-}
-
-}  // namespace
+using geometry::Skew;
 
 bool PoseReprojectionResidual(const geometry::Camera& camera,
                               const geometry::Rigid3d& camera_from_body,

@@ -4,6 +4,7 @@
 // prediction, by Hamming distance. A grid over the keypoints makes the radius query cost
 // proportional to the keypoints near the prediction, not to all of them.
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 #include <span>
 #include <string>
@@ -62,6 +63,7 @@ class GuidedMatcher {
   // Keypoint indices sorted by cell; cell c holds entries [cell_start_[c], cell_start_[c + 1]).
   std::vector<std::uint32_t> cell_start_;
   std::vector<std::uint32_t> keypoints_by_cell_;
+  std::vector<std::array<double, 2>> xy_by_cell_;  // their pixels, in the same order
 };
 
 }  // namespace perennial::features

@@ -65,6 +65,13 @@ inline Eigen::Vector3d operator*(const Rigid3d& target_from_source,
 // arc, translation by linear interpolation. `t` outside [0, 1] extrapolates.
 Rigid3d Interpolate(const Rigid3d& a, const Rigid3d& b, double t);
 
+// The cross-product matrix: Skew(v) * x = v.cross(x).
+inline Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
+  return m;
+}
+
 // Angle in radians, in [0, pi], of the rotation that takes orientation `a` to orientation `b`.
 double RotationAngleBetween(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b);
 

@@ -5,8 +5,8 @@
 //   1. Initialization: OpenGV's non-central absolute pose (GP3P, Kneip et al. 2013, all cameras
 //      of the rig at once) inside OpenGV's RANSAC. A prior map_from_body, when given, competes
 //      with the best RANSAC hypothesis on the same inlier count.
-//   2. Refinement: Ceres, vision-only, reprojection residuals in pixels with a robust loss, the
-//      rotation on the unit-quaternion manifold.
+//   2. Refinement: Levenberg-Marquardt on the six pose unknowns (pose_refinement.h), vision-only,
+//      reprojection residuals in pixels with a robust loss.
 //   3. Re-classification: inliers are the correspondences whose reprojection error after the
 //      refinement is at most `inlier_threshold_px`; while that set changes, refine again.
 //   4. Observability check: the pose covariance from the inliers' Jacobians (keypoint noise
@@ -24,6 +24,7 @@
 
 #include "perennial/geometry/camera_rig.h"
 #include "perennial/geometry/rigid3d.h"
+#include "perennial/localization/pose_refinement.h"
 #include "perennial/map/types.h"
 
 namespace perennial::localization {
@@ -36,8 +37,6 @@ struct PoseCorrespondence {
   // Carried through for the caller (the inliers become O_k); the solver does not read it.
   map::LandmarkId landmark;
 };
-
-enum class RobustLoss : uint8_t { kHuber, kCauchy };
 
 struct PoseSolverOptions {
   // RANSAC inlier threshold on the reprojection error, converted to OpenGV's angular score with
@@ -58,12 +57,11 @@ struct PoseSolverOptions {
   int min_inliers = 10;
 
   bool refine = true;
-  // Huber is quadratic below the scale and linear above; Cauchy grows as log(1 + (r/scale)^2).
-  // 1.5 px is about 1.345 sigma (Huber's 95 %-efficiency constant) of 1 px keypoint noise, so
+  // RobustLoss (pose_refinement.h). 1.5 px is about 1.345 sigma (Huber's 95 %-efficiency constant) of 1 px keypoint noise, so
   // inliers are treated almost as in least squares and near-threshold ones lose their pull.
   RobustLoss loss = RobustLoss::kHuber;
   double loss_scale_px = 1.5;
-  int max_refinement_iterations = 25;  // Ceres iterations per round
+  int max_refinement_iterations = 25;  // Levenberg-Marquardt steps per round
   int max_refinement_rounds = 3;       // refine / re-classify rounds while the inlier set changes
 
   // Observability: with this keypoint noise, the 1-sigma position (map frame, largest axis) and
@@ -84,7 +82,7 @@ enum class PoseStatus : uint8_t {
   kTooFewCorrespondences,  // fewer usable correspondences than min_inliers (or 4)
   kRansacFailed,           // no hypothesis (nor the prior) reached min_inliers
   kTooFewInliers,          // the refined pose keeps fewer than min_inliers
-  kRefinementFailed,       // Ceres reported failure or produced a non-finite pose
+  kRefinementFailed,       // the refinement found no finite pose
   kDegenerate,             // the inliers do not constrain the pose (see the sigma bounds)
 };
 
@@ -111,8 +109,8 @@ struct PoseSolverSummary {
   int ransac_inliers = 0;     // inliers of the initialization under the angular threshold
   bool initialized_from_prior = false;
   int refinement_rounds = 0;
-  int refinement_iterations = 0;  // Ceres iterations over all rounds
-  // Ceres's final cost of the last round: 1/2 sum of the robust loss of the squared pixel
+  int refinement_iterations = 0;  // Levenberg-Marquardt steps over all rounds
+  // The final cost of the last round: 1/2 sum of the robust loss of the squared pixel
   // residuals of that round's inliers (px^2).
   double final_cost = 0.0;
   // Root mean square of the inliers' reprojection error norm (px) at the final pose.
@@ -126,7 +124,7 @@ struct PoseSolverSummary {
   double position_sigma_m = 0.0;
   double rotation_sigma_rad = 0.0;
 
-  // Wall time of the two stages: unprojection, RANSAC and the prior's scoring; then Ceres, the
+  // Wall time of the two stages: unprojection, RANSAC and the prior's scoring; then the refinement, the
   // re-classification and the covariance.
   double ransac_seconds = 0.0;
   double refinement_seconds = 0.0;

@@ -1,6 +1,8 @@
 #pragma once
-// The reprojection residual that the pose solver's refinement minimizes, with its analytic
-// Jacobian, kept free of Ceres so that it can be checked on its own.
+// A rig's reprojection residual on a quaternion pose, with its analytic Jacobian, for Ceres
+// problems on the unit-quaternion manifold (the session's adjustment, mapping/session_adjustment),
+// kept free of Ceres so that it can be checked on its own. The pose solver's refinement has its
+// own six-unknown form (pose_refinement.h).
 //
 // The refined pose is body_from_map as a quaternion q (Eigen's coefficient order x, y, z, w, as
 // ceres::EigenQuaternionManifold expects) and a translation t:
