@@ -6,3 +6,8 @@ target_include_directories(bench_features_choice PRIVATE ${CMAKE_SOURCE_DIR}/tes
 # guided) on the shared real data.
 perennial_add_benchmark(features_matching SOURCES matching_bench.cc
   LINK perennial::features perennial::common benchmark::benchmark)
+# Descriptor aliasing on the shared real data and on simulated sorties: the share of true matches
+# that the ratio test refuses (bench/features/README.md, libs/sim/scenarios/README.md).
+perennial_add_benchmark(features_aliasing SOURCES aliasing_bench.cc
+  LINK perennial::features perennial::io perennial::msg perennial::common CLI11::CLI11 yaml-cpp nlohmann_json::nlohmann_json)
+target_include_directories(bench_features_aliasing PRIVATE ${CMAKE_SOURCE_DIR}/tests/features)

@@ -125,6 +125,27 @@ std::vector<Match> MatchBruteForce(std::span<const std::uint8_t> queries,
                        options);
 }
 
+RatioTestAmbiguity MeasureRatioTestAmbiguity(std::span<const std::uint8_t> queries,
+                                             std::span<const std::uint8_t> train,
+                                             std::uint32_t descriptor_bytes,
+                                             const std::function<bool(std::uint32_t, std::uint32_t)>& is_true,
+                                             const MatchOptions& options) {
+  std::string why;
+  if (!options.Check(&why)) throw InputError(why);
+  const auto max_distance = static_cast<std::uint32_t>(std::floor(options.max_distance_fraction * 8.0 * descriptor_bytes));
+  const std::vector<Neighbor> neighbors = KnnBruteForce(queries, train, descriptor_bytes, 2);
+  RatioTestAmbiguity out;
+  for (std::size_t q = 0; q < neighbors.size() / 2; ++q) {
+    const Neighbor& best = neighbors[2 * q];
+    const Neighbor& second = neighbors[2 * q + 1];
+    if (best.train == Neighbor::kNone || best.distance > max_distance) continue;
+    if (!is_true(static_cast<std::uint32_t>(q), best.train)) continue;
+    ++out.true_matches;
+    if (second.train != Neighbor::kNone && !(best.distance < options.ratio * second.distance)) ++out.ambiguous;
+  }
+  return out;
+}
+
 // ---- DescriptorIndex ---------------------------------------------------------------------------
 
 namespace {

@@ -125,6 +125,13 @@ void ParseWorld(Fields& f, WorldOptions* w) {
     s.GetBool("perpendicular", &o.perpendicular);
     s.GetNumber("marking_landmarks_per_slot", 0.0, 1000.0, &o.marking_landmarks_per_slot);
   });
+  Section(f, "aliasing", nullptr, [&](Fields& s) {
+    AliasingOptions& o = w->aliasing;
+    s.GetNumber("share", 0.0, 1.0, &o.share);
+    s.GetInt("prototypes", 1, 1000, &o.prototypes);
+    s.GetInt("instance_bits", 0, 256, &o.instance_bits);
+    s.GetInt("car_models", 1, 1000, &o.car_models);
+  });
 }
 
 Weather ParseWeather(Fields& f, const std::string& s, const std::string& field) {

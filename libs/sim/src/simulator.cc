@@ -443,8 +443,8 @@ class TraversalSimulator {
       const int n = static_cast<int>(std::lround(bits[axis] * axes_[axis]));
       if (n == 0) continue;
       // The landmark's own order of bits along this axis, the same in every traversal: the first
-      // n distinct draws of a stream seeded by (world, landmark, axis).
-      Rng r(HashWords({world_.seed, 0x6178ULL, id, static_cast<std::uint64_t>(axis)}));
+      // n distinct draws of a stream seeded by (world, landmark or its prototype, axis).
+      Rng r(HashWords({world_.seed, 0x6178ULL, world_.landmarks[id].DriftKey(id), static_cast<std::uint64_t>(axis)}));
       std::uint64_t used[8] = {0, 0, 0, 0, 0, 0, 0, 0};
       for (int flipped = 0; flipped < n;) {
         const unsigned bit = r.Below(512);

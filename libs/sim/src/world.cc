@@ -101,10 +101,12 @@ class Builder {
     const double width = (b - a).norm();
     const Eigen::Vector3d n3(normal.x(), normal.y(), 0.0);
     const int count = Count(o.landmarks_per_m2 * width * height, rng_);
+    const std::int32_t group = next_group_++;
     for (int i = 0; i < count; ++i) {
       const Eigen::Vector2d p = a + along * rng_.Uniform(0.0, width) + normal * rng_.Uniform(-0.05, 0.05);
       Landmark& l = Add(LandmarkKind::kFacade, {p.x(), p.y(), rng_.Uniform(0.2, height)}, n3);
       l.traits.lit = rng_.Bernoulli(o.lit_fraction);
+      l.alias_group = group;
     }
     // Lit windows and signs: texture that exists only under artificial light, not by day.
     const int windows = Count(0.25 * o.lit_fraction * o.landmarks_per_m2 * width * height, rng_);
@@ -159,7 +161,8 @@ class Builder {
         const double height = light ? o.light_height_m : 3.0;
         const int count = Count(o.landmarks_per_pole, rng_);
         for (int i = 0; i < count; ++i) {
-          Add(LandmarkKind::kPole, {base.x(), base.y(), rng_.Uniform(0.3, height)}, Eigen::Vector3d::Zero());
+          Add(LandmarkKind::kPole, {base.x(), base.y(), rng_.Uniform(0.3, height)}, Eigen::Vector3d::Zero())
+              .alias_group = kPolesGroup;
         }
         if (!light) continue;
         world_.street_lights.emplace_back(base.x(), base.y(), height);
@@ -183,6 +186,8 @@ class Builder {
   void Parking(const ParkingOptions& o) {
     const Route& r = world_.route;
     world_.car_variants = o.variants;
+    car_models_group_ = next_group_;
+    next_group_ += sc_.world.aliasing.car_models;
     world_.mean_stay_h = o.mean_stay_h;
     world_.occupancy = o.occupancy;
     const double pitch = o.perpendicular ? 2.6 : o.slot_length_m;
@@ -218,7 +223,7 @@ class Builder {
       const Eigen::Vector2d p = o.perpendicular
                                     ? ps.center + side * half_span * v + rng_.Uniform(-1, 1) * line_half_length * u
                                     : ps.center + side * half_span * u + rng_.Uniform(-1, 1) * line_half_length * v;
-      Add(LandmarkKind::kGroundMarking, {p.x(), p.y(), 0.0}, Eigen::Vector3d::UnitZ());
+      Add(LandmarkKind::kGroundMarking, {p.x(), p.y(), 0.0}, Eigen::Vector3d::UnitZ()).alias_group = kLinesGroup;
     }
     for (int variant = 0; variant < o.variants; ++variant) {
       const double length = rng_.Uniform(4.0, 4.9);
@@ -257,6 +262,12 @@ class Builder {
         Landmark& l = Add(LandmarkKind::kParkedCar, p, n);
         l.slot = slot;
         l.variant = variant;
+        // The car's model: a draw apart from the world's stream, so that the geometry does not
+        // depend on the aliasing options.
+        l.alias_group = car_models_group_ +
+                        static_cast<std::int32_t>(HashWords({world_.seed, 0x6d6f64656cULL, static_cast<std::uint64_t>(slot),
+                                                             static_cast<std::uint64_t>(variant)}) %
+                                                  static_cast<std::uint64_t>(sc_.world.aliasing.car_models));
       }
     }
   }
@@ -269,12 +280,14 @@ class Builder {
       for (int i = 0; i < count; ++i) {
         const double s = rng_.Uniform(0.0, r.length());
         double lateral = rng_.Uniform(-half_width, half_width);
-        if (lines && rng_.Bernoulli(0.6)) {  // centre and edge lines
+        const bool on_line = lines && rng_.Bernoulli(0.6);
+        if (on_line) {  // centre and edge lines
           static constexpr double kLines[3] = {0.0, -1.0, 1.0};
           lateral = kLines[rng_.Below(3)] * std::max(hw - 0.5, 0.0) + rng_.Normal(0.0, 0.08);
         }
         const Eigen::Vector2d p = r.Position(s) + lateral * r.Left(s);
         Landmark& l = Add(kind, {p.x(), p.y(), 0.0}, Eigen::Vector3d::UnitZ());
+        if (on_line) l.alias_group = kLinesGroup;
         if (kind == LandmarkKind::kShadow) ShadowSun(&l.traits);
       }
     };
@@ -319,11 +332,43 @@ class Builder {
         for (int k = 0; k < 8; ++k) d[i + k] = static_cast<std::uint8_t>(bits >> (8 * k));
       }
     }
+    Alias(sc_.world.aliasing);
+  }
+
+  // Members of repeated structure take one of their group's prototypes with bits of their own.
+  // Streams seeded by (world, landmark) and (world, group, prototype), apart from the world's, so
+  // that the geometry and every unique descriptor are the same whatever the options.
+  void Alias(const AliasingOptions& o) {
+    if (o.share <= 0.0) return;
+    for (std::size_t id = 0; id < world_.landmarks.size(); ++id) {
+      Landmark& l = world_.landmarks[id];
+      if (l.alias_group < 0) continue;
+      Rng own(HashWords({world_.seed, 0x616c696173ULL, id}));
+      if (!own.Bernoulli(o.share)) continue;
+      const std::uint32_t prototype = own.Below(static_cast<std::uint32_t>(o.prototypes));
+      Rng shared(HashWords({world_.seed, 0x70726f746fULL, static_cast<std::uint64_t>(l.alias_group), prototype}));
+      Descriptor& d = world_.descriptors[id];
+      for (int i = 0; i < kDescriptorBytes; i += 8) {
+        const std::uint64_t bits = shared.Next();
+        for (int k = 0; k < 8; ++k) d[i + k] = static_cast<std::uint8_t>(bits >> (8 * k));
+      }
+      std::uint64_t used[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+      for (int flipped = 0; flipped < o.instance_bits;) {
+        const unsigned bit = own.Below(512);
+        if (used[bit >> 6] >> (bit & 63) & 1) continue;
+        used[bit >> 6] |= 1ULL << (bit & 63);
+        d[bit >> 3] ^= static_cast<std::uint8_t>(1u << (bit & 7));
+        ++flipped;
+      }
+      l.prototype = static_cast<std::int32_t>(prototype);
+    }
   }
 
   const Scenario& sc_;
   Rng rng_;
   World world_;
+  std::int32_t next_group_ = kFirstGroup;
+  std::int32_t car_models_group_ = kFirstGroup;
 };
 
 }  // namespace

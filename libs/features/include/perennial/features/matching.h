@@ -11,6 +11,7 @@
 // cannot be matched against 256-bit keypoints.
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <span>
@@ -111,5 +112,27 @@ class DescriptorIndex {
 // (neighbors[q * 2 + {0, 1}]); what MatchBruteForce and DescriptorIndex::Match share.
 std::vector<Match> SelectMatches(std::span<const Neighbor> neighbors,
                                  std::uint32_t descriptor_bytes, const MatchOptions& options);
+
+// Descriptor aliasing as a matcher meets it: of the queries whose nearest train row is within
+// options.max_distance_fraction and is their true counterpart (`is_true(query, train)`: the same
+// landmark, or a match the geometry confirms), the ones that options.ratio refuses because a
+// second train row is nearly as close (best >= ratio * second). Repeated structure (windows of
+// a facade, lane dashes, cars of one model) is what puts that second row there; unrelated
+// binary descriptors lie half their bits apart.
+struct RatioTestAmbiguity {
+  std::size_t true_matches = 0;  // queries whose nearest row is within the bound and true
+  std::size_t ambiguous = 0;     // of those, refused by the ratio test
+  double share() const { return true_matches == 0 ? 0.0 : static_cast<double>(ambiguous) / true_matches; }
+  RatioTestAmbiguity& operator+=(const RatioTestAmbiguity& o) {
+    true_matches += o.true_matches;
+    ambiguous += o.ambiguous;
+    return *this;
+  }
+};
+RatioTestAmbiguity MeasureRatioTestAmbiguity(std::span<const std::uint8_t> queries,
+                                             std::span<const std::uint8_t> train,
+                                             std::uint32_t descriptor_bytes,
+                                             const std::function<bool(std::uint32_t, std::uint32_t)>& is_true,
+                                             const MatchOptions& options = {});
 
 }  // namespace perennial::features

@@ -90,6 +90,20 @@ struct ParkingOptions {
   double marking_landmarks_per_slot = 8.0;
 };
 
+// Repeated structure: the landmarks of a façade block (its windows and details), every car of
+// one model, the lane and slot lines, and the poles are groups whose members may share one of a
+// few prototype descriptors. An aliased landmark's stable descriptor is its prototype with
+// `instance_bits` bits of its own, so a sibling seen in the same image lies about 2 x
+// instance_bits plus the observation noise away, where an unrelated descriptor lies half the bits
+// away. `share` is set so that the simulated ratio-test ambiguity matches the one measured on
+// KITTI 07 (bench_features_aliasing; libs/sim/scenarios/README.md).
+struct AliasingOptions {
+  double share = 0.44;  // members of such groups that take a prototype; 0 keeps descriptors unique
+  int prototypes = 3;  // per group
+  int instance_bits = 8;
+  int car_models = 6;  // the parked cars are of this many models
+};
+
 struct WorldOptions {
   double latitude_deg = 47.4;
   std::vector<std::array<double, 2>> route;  // waypoints (x east, y north) in metres
@@ -100,6 +114,7 @@ struct WorldOptions {
   PoleOptions poles;
   GroundOptions ground;
   ParkingOptions parking;
+  AliasingOptions aliasing;
 };
 
 struct VehicleOptions {

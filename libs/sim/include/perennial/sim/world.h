@@ -48,7 +48,25 @@ struct Landmark {
   float strength = 1.0f;  // detector response scale (texture contrast)
   std::int32_t slot = -1;  // parked cars: the slot and the car variant it belongs to
   std::int32_t variant = -1;
+  // The repeated structure it belongs to (AliasingOptions): a façade block, a car model, the lines
+  // (kLinesGroup), the poles (kPolesGroup); -1 for none.
+  std::int32_t alias_group = -1;
+  // Its group's prototype when it is aliased (its descriptor is the prototype with bits of its
+  // own, and it drifts with the conditions as its siblings do); -1 otherwise.
+  std::int32_t prototype = -1;
+  bool aliased() const { return prototype >= 0; }
+  // What seeds the landmark's appearance drift (the bits each condition axis flips): its own id,
+  // or its group and prototype when aliased, since repeated structure changes alike under one light.
+  std::uint64_t DriftKey(std::uint64_t id) const {
+    return aliased() ? (1ULL << 62) | (static_cast<std::uint64_t>(alias_group) << 20) | static_cast<std::uint64_t>(prototype)
+                     : id;
+  }
 };
+
+// Groups of AliasingOptions with fixed ids; blocks and car models are numbered from kFirstGroup.
+inline constexpr std::int32_t kLinesGroup = 0;
+inline constexpr std::int32_t kPolesGroup = 1;
+inline constexpr std::int32_t kFirstGroup = 2;
 
 // A vertical wall (façade or car side) that hides what lies behind it, up to `height`.
 struct Wall {
