@@ -31,7 +31,8 @@ CameraFrontendService::~CameraFrontendService() = default;
 void CameraFrontendService::OnConfigure(YamlFields& f) {
   f.GetString("vehicle", &vehicle_);
   if (vehicle_.empty()) f.Fail("vehicle", "must name the vehicle");
-  f.GetInt("keypoints", 10, 100000, &extractor_options_.max_keypoints);
+  // Per rig, split over its cameras when the rig arrives (features::ForRig).
+  f.GetInt("keypoints", 10, 100000, &extractor_options_.keypoints_per_rig);
   std::string why;
   if (!extractor_options_.Check(&why)) f.Fail("options", why);
   io_ = std::make_unique<Io>(participant(), dds::VehiclePartition(vehicle_));
@@ -41,7 +42,7 @@ void CameraFrontendService::OnConfigure(YamlFields& f) {
 
 std::string CameraFrontendService::EffectiveOptions() const {
   std::ostringstream s;
-  s << "vehicle: " << vehicle_ << "\nkeypoints: " << extractor_options_.max_keypoints << "\ndetector: "
+  s << "vehicle: " << vehicle_ << "\nkeypoints: " << extractor_options_.keypoints_per_rig << "\ndetector: "
     << features::DetectorName(extractor_options_.detector)
     << "\ndescriptor: " << features::DescriptorName(extractor_options_.descriptor);
   return s.str();
@@ -92,7 +93,7 @@ size_t CameraFrontendService::OnSpin() {
     if (rig_message_ && *rig_message_ == rig) return;
     rig_.emplace(msg::RigFromMessage(rig));
     rig_message_ = rig;
-    extractor_.emplace(extractor_options_);
+    extractor_.emplace(features::ForRig(extractor_options_, rig_->size()));
   });
   n += TakeEach(io_->images, "image", [&](const msg::Image& image) { OnImage(image); });
   return n;

@@ -93,7 +93,7 @@ void IngestService::OnConfigure(YamlFields& f) {
   mapping::UpdateOptions& u = o.ingest.update;
   f.GetNumber("threshold_m", 1e-6, 100.0, &u.threshold_m);
   f.GetNumber("min_localized", 0.0, 1.0, &u.min_localized_fraction);
-  f.GetInt("keypoints", 1, 1000000, &u.extractor.max_keypoints);
+  f.GetInt("keypoints", 1, 1000000, &u.extractor.keypoints_per_rig);  // per rig (features::ForRig)
   f.GetBool("adjustment", &u.adjustment.enabled);
   uint64_t budget = 0;
   f.GetUint64("budget", 0, uint64_t{1} << 40, &budget);
@@ -143,7 +143,7 @@ std::string IngestService::EffectiveOptions() const {
   s << "spool: " << options_.spool << "\npartitions: [";
   for (size_t i = 0; i < options_.partitions.size(); ++i) s << (i ? ", " : "") << '"' << options_.partitions[i] << '"';
   s << "]\nthreshold_m: " << u.threshold_m << "\nmin_localized: " << u.min_localized_fraction
-    << "\nkeypoints: " << u.extractor.max_keypoints << "\nadjustment: " << (u.adjustment.enabled ? "true" : "false")
+    << "\nkeypoints: " << u.extractor.keypoints_per_rig << "\nadjustment: " << (u.adjustment.enabled ? "true" : "false")
     << "\nbudget: " << options_.ingest.budget.value_or(0) << (options_.ingest.budget ? "" : "  # never summarize")
     << "\nsolver: " << summarization::SolverName(options_.ingest.summarization.solver)
     << "\ntime_limit_s: " << options_.ingest.summarization.time_limit_s

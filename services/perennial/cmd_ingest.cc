@@ -24,7 +24,7 @@ struct IngestArgs {
   double time_limit_s = 60.0;
   std::string frames;
   std::string name;
-  int keypoints = features::ExtractorOptions{}.max_keypoints;
+  int keypoints = features::ExtractorOptions{}.keypoints_per_rig;
   bool no_adjustment = false;
   bool quiet = false;
   bool stop_after_commit = false;
@@ -42,7 +42,7 @@ void RunIngest(const IngestArgs& a) {
   update.min_localized_fraction = a.min_localized;
   update.frames = io::ParseFrameSlice(a.frames);
   update.session_name = a.name;
-  update.extractor.max_keypoints = a.keypoints;
+  update.extractor.keypoints_per_rig = a.keypoints;
   update.adjustment.enabled = !a.no_adjustment;
   update.progress = progress.Callback();
   if (a.budget > 0) {
@@ -84,7 +84,8 @@ void RegisterIngestCommands(CLI::App& app) {
   cmd->add_option("--time-limit", a->time_limit_s, "summarization time limit (s)")->capture_default_str();
   cmd->add_option("--frames", a->frames, "START:END[:STEP] slice of the frame indices (Python's meaning)");
   cmd->add_option("--name", a->name, "session name (default: the sortie file's stem)");
-  cmd->add_option("--keypoints", a->keypoints, "keypoints per image when features are extracted from images")
+  cmd->add_option("--keypoints", a->keypoints, "keypoints per rig when features are extracted from images, split evenly over its cameras")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   cmd->add_flag("--no-adjustment", a->no_adjustment, "skip the bundle adjustment of a rich session");
   cmd->add_flag("--quiet", a->quiet, "no progress on stderr");

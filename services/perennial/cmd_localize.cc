@@ -30,7 +30,7 @@ struct LocalizeArgs {
   std::string out;
   std::string trajectory;
   std::string initial = "ground-truth";
-  int keypoints = features::ExtractorOptions{}.max_keypoints;
+  int keypoints = features::ExtractorOptions{}.keypoints_per_rig;
   uint32_t downlink_budget = 0;
   bool quiet = false;
 };
@@ -41,7 +41,7 @@ void Run(const LocalizeArgs& args) {
   if (map.landmarks().empty()) throw InputError("map " + args.map + " holds no landmark: nothing to localize against");
   io::Sortie sortie = io::ReadSortie(args.sortie, io::ParseFrameSlice(args.frames));
   features::ExtractorOptions extractor;
-  extractor.max_keypoints = args.keypoints;
+  extractor.keypoints_per_rig = args.keypoints;
   features::ExtractSortieFeatures(&sortie, extractor, !args.quiet);
 
   localization::SortieLocalizerOptions options;
@@ -132,7 +132,8 @@ void RegisterLocalizeCommands(CLI::App& app) {
   cmd->add_option("--initial-pose", args->initial,
                   "ground-truth (the first frame's, when the recording has it) or relocalize (against the whole map)")
       ->capture_default_str();
-  cmd->add_option("--keypoints", args->keypoints, "Keypoints per image when features are extracted from images")
+  cmd->add_option("--keypoints", args->keypoints, "Keypoints per rig when features are extracted from images, split evenly over its cameras")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   cmd->add_option("--ranking", args->ranking, "f0, frand, forig or frank")->capture_default_str();
   cmd->add_option("--sr", args->sr, "Selection ratio of Omega(f, sr, m)")->capture_default_str();

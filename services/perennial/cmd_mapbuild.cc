@@ -19,7 +19,7 @@ struct MapBuildArgs {
   std::string poses = "ground-truth";
   std::string out;
   std::string frames;
-  int keypoints = features::ExtractorOptions{}.max_keypoints;
+  int keypoints = features::ExtractorOptions{}.keypoints_per_rig;
   bool quiet = false;
 };
 
@@ -33,7 +33,7 @@ nlohmann::json MapBuild(const MapBuildArgs& args) {
   }
   io::Sortie sortie = io::ReadSortie(args.sortie, slice);
   features::ExtractorOptions extractor;
-  extractor.max_keypoints = args.keypoints;
+  extractor.keypoints_per_rig = args.keypoints;
   features::ExtractSortieFeatures(&sortie, extractor, !args.quiet);
   const std::vector<mapping::Keyframe> keyframes = mapping::GroundTruthKeyframes(sortie);
   mapping::SessionBuild build =
@@ -72,7 +72,8 @@ void RegisterMapBuildCommands(CLI::App& app) {
   build->add_option("--out", args->out, "new map store file (must not exist)")->required();
   build->add_option("--frames", args->frames,
                     "slice START:END[:STEP] of the frame indices (Python semantics)");
-  build->add_option("--keypoints", args->keypoints, "keypoints per image when features are extracted from images")
+  build->add_option("--keypoints", args->keypoints, "keypoints per rig when features are extracted from images, split evenly over its cameras")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   build->add_flag("--quiet", args->quiet, "no progress on stderr");
   build->callback([args] { PrintJson(MapBuild(*args)); });

@@ -180,3 +180,32 @@ TEST(FeatureExtractor, KittiConsecutiveFramesMatchEpipolarConsistently) {
 
 }  // namespace
 }  // namespace perennial::features
+
+namespace perennial::features {
+namespace {
+
+// The default budget is per rig: 500 a camera on four, 1000 on two, 2000 on one; an uneven split
+// rounds up; keypoints_per_rig 0 keeps max_keypoints per image; a negative budget is refused.
+TEST(FeatureExtractor, TheDefaultBudgetIsPerRigAndSplitOverItsCameras) {
+  const ExtractorOptions defaults;
+  EXPECT_EQ(defaults.keypoints_per_rig, kKeypointsPerRig);
+  EXPECT_EQ(ForRig(defaults, 4).max_keypoints, 500);
+  EXPECT_EQ(ForRig(defaults, 2).max_keypoints, 1000);
+  EXPECT_EQ(ForRig(defaults, 1).max_keypoints, 2000);
+  EXPECT_EQ(ForRig(defaults, 3).max_keypoints, 667);
+  ExtractorOptions per_image;
+  per_image.keypoints_per_rig = 0;
+  per_image.max_keypoints = 300;
+  EXPECT_EQ(ForRig(per_image, 4).max_keypoints, 300);
+  ExtractorOptions tiny;
+  tiny.keypoints_per_rig = 1;
+  EXPECT_EQ(ForRig(tiny, 4).max_keypoints, 1);
+  ExtractorOptions negative;
+  negative.keypoints_per_rig = -1;
+  std::string why;
+  EXPECT_FALSE(negative.Check(&why));
+  EXPECT_NE(why.find("keypoints_per_rig"), std::string::npos) << why;
+}
+
+}  // namespace
+}  // namespace perennial::features

@@ -81,7 +81,7 @@ TEST_F(KittiCamera, ImagesThroughTheCameraFrontEndLocalizeAsPerennialLocalize) {
   // the value localize gets; detector and descriptor are the defaults in both (asserted below
   // from the front-end's effective options).
   const features::ExtractorOptions extractor;
-  const std::string keypoints = std::to_string(extractor.max_keypoints);
+  const std::string keypoints = std::to_string(extractor.keypoints_per_rig);
 
   // Offline.
   const fs::path offline_tum = dir / "offline.tum";

@@ -57,12 +57,21 @@ std::uint32_t DescriptorBytes(Descriptor descriptor) {
   return 0;
 }
 
+ExtractorOptions ForRig(ExtractorOptions options, std::size_t cameras) {
+  if (options.keypoints_per_rig > 0 && cameras > 0) {
+    const auto n = static_cast<std::size_t>(options.keypoints_per_rig);
+    options.max_keypoints = static_cast<int>(std::max<std::size_t>(1, (n + cameras - 1) / cameras));
+  }
+  return options;
+}
+
 bool ExtractorOptions::Check(std::string* why) const {
   auto fail = [why](const std::string& reason) {
     if (why != nullptr) *why = "ExtractorOptions: " + reason;
     return false;
   };
   if (max_keypoints < 1) return fail("max_keypoints must be at least 1");
+  if (keypoints_per_rig < 0) return fail("keypoints_per_rig must be >= 0 (0: max_keypoints per image)");
   if (!(oversampling >= 1.0) || !std::isfinite(oversampling)) {
     return fail("oversampling must be a finite number >= 1");
   }

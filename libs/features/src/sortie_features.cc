@@ -10,7 +10,7 @@ namespace perennial::features {
 void ExtractSortieFeatures(io::Sortie* sortie, const ExtractorOptions& options, const ProgressCallback& progress) {
   Check(sortie != nullptr, "ExtractSortieFeatures: null sortie");
   if (sortie->has_features) return;
-  FeatureExtractor extractor(options);
+  FeatureExtractor extractor(ForRig(options, sortie->rig.size()));
   const std::string phase = "features " + sortie->path.filename().string();
   const uint64_t total = sortie->frames.size();
   uint64_t done = 0;

@@ -49,11 +49,23 @@ Descriptor ParseDescriptor(std::string_view name);
 // Bytes per descriptor: 32, 64 or 61.
 std::uint32_t DescriptorBytes(Descriptor descriptor);
 
+// The default keypoint budget is per rig, split evenly over its cameras, so that the pose solver
+// sees about as many keypoints whatever the rig: 500 a camera on the paper's four fish-eyes, 1000
+// on a stereo pair, 2000 on one camera. A budget per image (500, chosen on the four-camera
+// simulation) starved one-camera rigs: KITTI 07 (map ::2, localize 1::2) localized at 16.5 mm
+// with 500 and 9.3 mm with 2000; EuRoC V1_01's stereo pair, which the choice did not use, at
+// 1.07 mm with 500 a camera and 0.93 mm with 1000 (bench notes of issue 13).
+inline constexpr int kKeypointsPerRig = 2000;
+
 struct ExtractorOptions {
   Detector detector = Detector::kOrb;
   Descriptor descriptor = Descriptor::kBrisk;
   // At most this many keypoints per image (fewer on images without enough texture).
   int max_keypoints = 500;
+  // When > 0, the images of a rig of n cameras get ceil(keypoints_per_rig / n) each instead of
+  // max_keypoints: ForRig below, which the extraction of a sortie and the camera front-end apply.
+  // 0: max_keypoints per image whatever the rig.
+  int keypoints_per_rig = kKeypointsPerRig;
   // The detector is asked for oversampling * max_keypoints candidates, which the grid then thins.
   // ORB keeps its candidates by Harris score over the whole image: at 3 times the budget the
   // right third of KITTI 07 frame 0 (a textured market stall, but lower contrast than the trees on
@@ -76,6 +88,10 @@ struct ExtractorOptions {
   // size, out-of-range detector parameters, or an AKAZE descriptor on non-AKAZE keypoints.
   bool Check(std::string* why) const;
 };
+
+// `options` for the images of a rig of `cameras` cameras: max_keypoints set from keypoints_per_rig
+// when it is > 0 (ceil(keypoints_per_rig / cameras), at least 1), unchanged otherwise.
+ExtractorOptions ForRig(ExtractorOptions options, std::size_t cameras);
 
 // Detects and describes keypoints. Not thread-safe (OpenCV's detectors keep state); use one
 // extractor per thread. Deterministic: the same image gives the same features.
