@@ -51,10 +51,10 @@ for sortie in "$OUT"/quick/sortie_01_*.mcap "$OUT"/quick/sortie_04_*.mcap; do
   "$BIN" localize --map "$OUT/quick_map.db" --sortie "$sortie" --ranking frank --sr 0.2 --reference \
     --out "$OUT/$(basename "$sortie" .mcap).localize.json" | tee "$OUT/$(basename "$sortie" .mcap).summary.json"
 done
-step "the mesh on loopback (deploy/mesh/loopback.yaml): one vehicle, car-1, drives the quick scenario's six sorties in time order; each is localized online (perennial play --step) against the map of the sorties before it, then uploaded and ingested (perennial upload; budget 11000: the first session has 10,964 landmarks)"
+step "the mesh on loopback (deploy/mesh/loopback.yaml): one vehicle, car-1, drives the quick scenario's six sorties in time order; each is localized online (perennial play --step) against the map of the sorties before it, then uploaded and ingested (perennial upload; budget 12000: the first session has 11,110 landmarks)"
 export PERENNIAL_DDS_TAG="perennial-main-$$"   # this run's mesh only
 rm -rf "$OUT/mesh_map.db" "$OUT/mesh_spool"
-"$BIN" launch "$ROOT/deploy/mesh/loopback.yaml" --map "$OUT/mesh_map.db" --set ingest.budget=11000 \
+"$BIN" launch "$ROOT/deploy/mesh/loopback.yaml" --map "$OUT/mesh_map.db" --set ingest.budget=12000 \
   --set ingest.spool="$OUT/mesh_spool" \
   > "$OUT/mesh_launch.jsonl" 2> "$OUT/mesh_launch.log" &
 LAUNCH_PID=$!

@@ -153,7 +153,7 @@ struct Args {
   fs::path bin;
   int kills = 1000;
   double span = 1.25;
-  int64_t budget = 11000;
+  int64_t budget = 12000;
   uint64_t seed = 1;
 };
 

@@ -2,7 +2,7 @@
 // discovery tag of their own), on the simulator's quick scenario:
 //  - `perennial upload` of the five sorties prints, through the mesh, the figures `perennial
 //    ingest` computes offline (three observation sessions, the night a rich session summarized
-//    back to 11,000 landmarks);
+//    back to 12,000 landmarks);
 //  - an upload cut short resumes after the ingest restarted, from the chunks its spool kept;
 //  - a rich session prepared, and a removal solved, on a version that another writer moved on
 //    are refused by the store and prepared again (stepped: each service spins only when the test
@@ -48,7 +48,7 @@ using testing::RunCommand;
 using testing::ShellQuote;
 using Clock = std::chrono::steady_clock;
 
-constexpr uint64_t kBudget = 11000;
+constexpr uint64_t kBudget = 12000;
 // Generous: a bound only reached by a test about to fail.
 constexpr std::chrono::seconds kPatience{120};
 

@@ -1,6 +1,6 @@
 // The ingest of returned sorties on the simulator's quick scenario: the main job's sequence (five
-// sorties in time order with a budget of 11,000: the first session, three observation sessions,
-// the night a rich session summarized back to 11,000), the same figures from `perennial ingest`,
+// sorties in time order with a budget of 12,000: the first session, three observation sessions,
+// the night a rich session summarized back to 12,000), the same figures from `perennial ingest`,
 // and the steps that another writer's commit made stale prepared again.
 #include "perennial/ingest/ingest.h"
 
@@ -30,7 +30,7 @@ using nlohmann::json;
 using testing::RunCommand;
 using testing::ShellQuote;
 
-constexpr uint64_t kBudget = 11000;  // the main job's (deploy/run.sh)
+constexpr uint64_t kBudget = 12000;  // the main job's (deploy/run.sh)
 
 IngestOptions Options(std::optional<uint64_t> budget) {
   IngestOptions o;
@@ -93,7 +93,7 @@ testing::SuiteSetUp QuickScenario::set_up_;
 fs::path* QuickScenario::dir_ = nullptr;
 std::vector<IngestResult>* QuickScenario::results_ = nullptr;
 
-TEST_F(QuickScenario, FiveSortiesGrowAMapThatTheBudgetBringsBackTo11000) {
+TEST_F(QuickScenario, FiveSortiesGrowAMapThatTheBudgetBringsBackTo12000) {
   const std::vector<IngestResult>& r = *results_;
   ASSERT_EQ(r.size(), 5u);
   // Midday starts the map; afternoon, late afternoon and dusk are covered; the night is not.
@@ -106,10 +106,11 @@ TEST_F(QuickScenario, FiveSortiesGrowAMapThatTheBudgetBringsBackTo11000) {
     EXPECT_EQ(r[i].update_attempts, 1);
     EXPECT_EQ(r[i].update.version, static_cast<map::MapVersion>(i + 1));
   }
-  // The first session (10,964 landmarks: the facades' repeated windows break some tracks, so
-  // there are more and shorter ones than the 8,859 of a world without aliasing) is within the
-  // budget: summarized, nothing removed.
-  EXPECT_EQ(r[0].update.landmarks_added, 10964u);
+  // The first session (11,110 landmarks: the facades' repeated windows break some tracks, so
+  // there are more and shorter ones than the 8,859 of a world without aliasing, and the cameras'
+  // calibration error moves some points past the triangulation's checks) is within the budget:
+  // summarized, nothing removed.
+  EXPECT_EQ(r[0].update.landmarks_added, 11110u);
   ASSERT_TRUE(r[0].summary.has_value());
   EXPECT_EQ(r[0].summary->result.status, summarization::SummaryStatus::kUnderBudget);
   EXPECT_FALSE(r[0].summary->applied);
@@ -117,13 +118,13 @@ TEST_F(QuickScenario, FiveSortiesGrowAMapThatTheBudgetBringsBackTo11000) {
   // Observation sessions are never summarized and add no landmark.
   for (size_t i = 1; i <= 3; ++i) {
     EXPECT_FALSE(r[i].summary.has_value()) << i;
-    EXPECT_EQ(r[i].landmarks_total, 10964u) << i;
+    EXPECT_EQ(r[i].landmarks_total, 11110u) << i;
     EXPECT_GT(r[i].update.landmarks_reobserved, 0u) << i;
   }
   // The night adds its own landmarks and the summarization removes what exceeds the budget.
   const IngestResult& night = r[4];
   EXPECT_GT(night.update.landmarks_added, 0u);
-  EXPECT_EQ(night.update.landmarks_total, 10964u + night.update.landmarks_added);
+  EXPECT_EQ(night.update.landmarks_total, 11110u + night.update.landmarks_added);
   ASSERT_TRUE(night.summary.has_value());
   EXPECT_TRUE(night.summary->applied);
   EXPECT_EQ(night.summary->landmarks_before, night.update.landmarks_total);

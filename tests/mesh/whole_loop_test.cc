@@ -39,7 +39,7 @@ TEST(WholeLoop, UploadsGrowTheMapTheSelectorPicksUpAndTheNextSortieLocalizesAgai
   const fs::path launch_file = testing::SourceDir() / "deploy" / "mesh" / "loopback.yaml";
   const fs::path map = dir / "map.db";
   const testing::LaunchedMesh mesh_up(launch_file, map, tag, dir,
-                                      {"ingest.budget=11000", "ingest.spool=" + (dir / "spool").string()});
+                                      {"ingest.budget=12000", "ingest.spool=" + (dir / "spool").string()});
   ASSERT_EQ(mesh_up.ready().exit_code, 0) << mesh_up.ready().err;
 
   const auto upload = [&](const fs::path& sortie) {
@@ -66,7 +66,7 @@ TEST(WholeLoop, UploadsGrowTheMapTheSelectorPicksUpAndTheNextSortieLocalizesAgai
   EXPECT_EQ(night.at("kind"), "rich");
   ASSERT_TRUE(night.at("summarization").is_object()) << night.dump();
   EXPECT_GT(night.at("summarization").at("removed").get<int>(), 0);
-  EXPECT_EQ(night.at("landmarks_total"), 11000);
+  EXPECT_EQ(night.at("landmarks_total"), 12000);
   EXPECT_EQ(night.at("version"), night.at("session_version").get<int>() + 1) << "the removal is a commit of its own";
 
   // The second night, online against the grown map (play waits for a selector that holds the

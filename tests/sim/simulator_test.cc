@@ -205,9 +205,12 @@ TEST_F(QuickScenario, LandmarkKeypointsReprojectWithinThePixelNoise) {
     }
   }
   ASSERT_EQ(landmarks.size(), summary_->landmark_count);
-  const geometry::CameraRig rig = MakeRig(LoadScenario("quick").camera);
+  // Through the rig the simulator projects through (the recorded one is off by the calibration
+  // error, asserted below).
+  const geometry::CameraRig rig = TrueRig(LoadScenario("quick"), 7);
+  const geometry::CameraRig recorded = MakeRig(LoadScenario("quick").camera);
   const Sortie& noon = (*sorties_)[0];
-  double sum2 = 0.0;
+  double sum2 = 0.0, recorded_sum2 = 0.0;
   size_t n = 0;
   for (size_t k = 0; k < noon.frames.size(); ++k) {
     const geometry::Rigid3d world_from_body(noon.poses[k].pose.orientation, noon.poses[k].pose.position);
@@ -222,6 +225,10 @@ TEST_F(QuickScenario, LandmarkKeypointsReprojectWithinThePixelNoise) {
             rig.at(f.camera_index).camera.Project(camera_from_world * landmarks[static_cast<size_t>(id)]);
         ASSERT_NE(p.status, geometry::ProjectionStatus::kBehindCamera);
         sum2 += (p.pixel - Eigen::Vector2d(f.x[i], f.y[i])).squaredNorm();
+        const geometry::Projection q = recorded.at(f.camera_index).camera.Project(
+            (world_from_body * recorded.at(f.camera_index).body_from_camera).Inverse() *
+            landmarks[static_cast<size_t>(id)]);
+        recorded_sum2 += (q.pixel - Eigen::Vector2d(f.x[i], f.y[i])).squaredNorm();
         ++n;
       }
     }
@@ -231,6 +238,48 @@ TEST_F(QuickScenario, LandmarkKeypointsReprojectWithinThePixelNoise) {
   // landmarks.csv positions are rounded to millimetres (a few hundredths of a pixel at 1 m).
   const double rms = std::sqrt(sum2 / static_cast<double>(n));
   EXPECT_NEAR(rms, 0.6 * std::sqrt(2.0), 0.1);
+  // Through the recorded rig the keypoints are also off by the calibration error: ~0.1 degree a
+  // camera axis is ~0.3 px at 190 px focal length, which adds to the noise.
+  EXPECT_GT(std::sqrt(recorded_sum2 / static_cast<double>(n)), rms + 0.02);
+}
+
+// The true rig is off the recorded one by the documented calibration error: per camera axis a
+// translation of standard deviation calibration_error_mm and a rotation of calibration_error_deg,
+// fixed per (seed, vehicle). Over 300 seeds x 4 cameras x 3 axes = 3600 draws the sample standard
+// deviation has a relative standard error of 1 / sqrt(2 x 3600) = 1.2 %; 6 % is five of them.
+TEST(Calibration, TheTrueRigIsOffTheRecordedOneByTheCalibrationError) {
+  const Scenario sc = LoadScenario("quick");
+  const geometry::CameraRig recorded = MakeRig(sc.camera);
+  double t2 = 0.0, w2 = 0.0;
+  int draws = 0;
+  for (std::uint64_t seed = 1; seed <= 300; ++seed) {
+    const geometry::CameraRig truth = TrueRig(sc, seed);
+    ASSERT_EQ(truth.size(), recorded.size());
+    for (size_t c = 0; c < truth.size(); ++c) {
+      const geometry::Rigid3d error = recorded.at(c).body_from_camera.Inverse() * truth.at(c).body_from_camera;
+      const Eigen::AngleAxisd aa(error.rotation);
+      const Eigen::Vector3d w = aa.angle() * aa.axis();
+      t2 += error.translation.squaredNorm();
+      w2 += w.squaredNorm();
+      draws += 3;
+    }
+  }
+  EXPECT_NEAR(std::sqrt(t2 / draws) * 1e3, sc.camera.calibration_error_mm, 0.06 * sc.camera.calibration_error_mm);
+  EXPECT_NEAR(std::sqrt(w2 / draws) * 180.0 / M_PI, sc.camera.calibration_error_deg,
+              0.06 * sc.camera.calibration_error_deg);
+  // Fixed per vehicle: the same seed and vehicle give the same rig, another vehicle another one;
+  // no error gives the recorded rig.
+  EXPECT_EQ(TrueRig(sc, 5).at(0).body_from_camera.translation, TrueRig(sc, 5).at(0).body_from_camera.translation);
+  Scenario other = sc;
+  other.vehicle.id = "another";
+  EXPECT_NE(TrueRig(other, 5).at(0).body_from_camera.translation, TrueRig(sc, 5).at(0).body_from_camera.translation);
+  Scenario exact = sc;
+  exact.camera.calibration_error_mm = 0.0;
+  exact.camera.calibration_error_deg = 0.0;
+  for (size_t c = 0; c < recorded.size(); ++c) {
+    EXPECT_TRUE(TrueRig(exact, 5).at(c).body_from_camera.translation.isApprox(recorded.at(c).body_from_camera.translation));
+    EXPECT_LT(TrueRig(exact, 5).at(c).body_from_camera.rotation.angularDistance(recorded.at(c).body_from_camera.rotation), 1e-12);
+  }
 }
 
 // The per-observation descriptor noise, asserted on the descriptors themselves: two observations

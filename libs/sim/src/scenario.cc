@@ -246,6 +246,8 @@ Scenario ParseScenario(std::string_view yaml_text, std::string_view source) {
     s.GetNumber("max_range_m", 1.0, 1000.0, &o.max_range_m);
     s.GetNumber("clutter_per_image", 0.0, 100000.0, &o.clutter_per_image);
     s.GetNumber("descriptor_noise", 0.0, 0.5, &o.descriptor_noise);
+    s.GetNumber("calibration_error_mm", 0.0, 1000.0, &o.calibration_error_mm);
+    s.GetNumber("calibration_error_deg", 0.0, 45.0, &o.calibration_error_deg);
   });
   Section(f, "odometry", nullptr, [&](Fields& s) {
     OdometryOptions& o = sc.odometry;

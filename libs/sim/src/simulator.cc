@@ -682,6 +682,26 @@ geometry::CameraRig MakeRig(const CameraOptions& o) {
   return rig;
 }
 
+geometry::CameraRig TrueRig(const Scenario& sc, std::uint64_t seed) {
+  const geometry::CameraRig nominal = MakeRig(sc.camera);
+  std::uint64_t vehicle = 0xcbf29ce484222325ULL;  // FNV-1a of the id: the same on every platform
+  for (const char ch : sc.vehicle.id) vehicle = (vehicle ^ static_cast<unsigned char>(ch)) * 0x100000001b3ULL;
+  geometry::CameraRig rig;
+  for (size_t ci = 0; ci < nominal.size(); ++ci) {
+    const geometry::RigCamera& c = nominal.at(ci);
+    Rng rng(HashWords({seed, 0x63616c6962ULL, vehicle, static_cast<std::uint64_t>(ci)}));
+    const double mm = sc.camera.calibration_error_mm * 1e-3;
+    const double rad = sc.camera.calibration_error_deg * kDeg;
+    const Eigen::Vector3d dt(rng.Normal(0.0, mm), rng.Normal(0.0, mm), rng.Normal(0.0, mm));
+    const Eigen::Vector3d dw(rng.Normal(0.0, rad), rng.Normal(0.0, rad), rng.Normal(0.0, rad));
+    const Eigen::Quaterniond dq = dw.norm() > 0.0 ? Eigen::Quaterniond(Eigen::AngleAxisd(dw.norm(), dw.normalized()))
+                                                  : Eigen::Quaterniond::Identity();
+    // body_from_true_camera = body_from_recorded_camera * (dq, dt): the error in the camera's frame.
+    rig.Add(c.name, c.camera, c.body_from_camera * geometry::Rigid3d(dq, dt));
+  }
+  return rig;
+}
+
 msg::RigDescription MakeRigDescription(const Scenario& sc, std::int64_t stamp_ns) {
   const geometry::CameraRig rig = MakeRig(sc.camera);
   msg::RigDescription d;
@@ -716,7 +736,7 @@ SimulationSummary Simulate(const Scenario& scenario, std::uint64_t seed, const s
 
   const World world = GenerateWorld(scenario, seed);
   const Grid grid(world);
-  const geometry::CameraRig rig = MakeRig(scenario.camera);
+  const geometry::CameraRig rig = TrueRig(scenario, seed);
 
   SimulationSummary summary;
   summary.scenario = scenario.name;

@@ -136,6 +136,11 @@ struct CameraOptions {
   double max_range_m = 40.0;
   double clutter_per_image = 90.0;
   double descriptor_noise = 0.03;  // per-observation bit-flip probability in daylight at close range
+  // Calibration error: each camera's true mounting differs from the recorded one (/rig) by a
+  // translation and a rotation drawn per vehicle and camera (standard deviation per axis), the
+  // same in every sortie of the vehicle, as a real rig's residual extrinsic error is.
+  double calibration_error_mm = 2.0;
+  double calibration_error_deg = 0.1;
 };
 
 struct OdometryOptions {

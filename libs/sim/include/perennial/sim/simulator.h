@@ -71,6 +71,10 @@ struct SimulationSummary {
 // the ground at the vehicle centre).
 geometry::CameraRig MakeRig(const CameraOptions& options);
 msg::RigDescription MakeRigDescription(const Scenario& scenario, std::int64_t stamp_ns);
+// The rig the simulator projects through: MakeRig's with each camera's mounting off by the
+// calibration error (CameraOptions), drawn from (seed, vehicle id, camera). The recordings carry
+// MakeRig's, as a vehicle carries its calibration, not the truth.
+geometry::CameraRig TrueRig(const Scenario& scenario, std::uint64_t seed);
 
 // Generates every traversal of `scenario` into `out_dir` (created if needed). Throws InputError
 // for bad options, Error when a file cannot be written (then no manifest.json exists).
