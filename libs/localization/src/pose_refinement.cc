@@ -162,8 +162,7 @@ PoseRefinementResult RefinePose(std::span<const ReprojectionTerm> terms, std::sp
       if (radius < kMinRadius) break;  // no step lowers the cost: x is the minimum to round-off
     }
   }
-  const double cost = at_x.cost;
-  result.final_cost = cost;
+  result.final_cost = at_x.cost;
   body_from_map->rotation = x.rotation;
   body_from_map->translation = x.translation;
   return result;

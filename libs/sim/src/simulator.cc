@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <fstream>
 #include <numeric>
 
@@ -298,8 +297,6 @@ struct Candidate {
   double distance;
 };
 
-void FlipBit(Descriptor* d, unsigned bit) { (*d)[bit >> 3] ^= static_cast<std::uint8_t>(1u << (bit & 7)); }
-
 class TraversalSimulator {
  public:
   TraversalSimulator(const Scenario& sc, const World& world, const Grid& grid,
@@ -445,14 +442,7 @@ class TraversalSimulator {
       // The landmark's own order of bits along this axis, the same in every traversal: the first
       // n distinct draws of a stream seeded by (world, landmark or its prototype, axis).
       Rng r(HashWords({world_.seed, 0x6178ULL, world_.landmarks[id].DriftKey(id), static_cast<std::uint64_t>(axis)}));
-      std::uint64_t used[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-      for (int flipped = 0; flipped < n;) {
-        const unsigned bit = r.Below(512);
-        if (used[bit >> 6] >> (bit & 63) & 1) continue;
-        used[bit >> 6] |= 1ULL << (bit & 63);
-        FlipBit(&d, bit);
-        ++flipped;
-      }
+      FlipDistinctBits(n, r, &d);
     }
     descriptors_[id] = d;
     descriptor_ready_[id] = 1;
@@ -592,10 +582,7 @@ class TraversalSimulator {
           observed_[id] = 1;
           ++summary->landmark_keypoints;
         } else {
-          for (int b = 0; b < kDescriptorBytes; b += 8) {
-            const std::uint64_t bits = rng.Next();
-            std::memcpy(d.data() + b, &bits, 8);
-          }
+          d = RandomDescriptor(rng);
         }
         f.descriptors.insert(f.descriptors.end(), d.begin(), d.end());
       }

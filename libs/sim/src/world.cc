@@ -326,12 +326,7 @@ class Builder {
       }
     }
     world_.descriptors.resize(world_.landmarks.size());
-    for (Descriptor& d : world_.descriptors) {
-      for (int i = 0; i < kDescriptorBytes; i += 8) {
-        const std::uint64_t bits = rng_.Next();
-        for (int k = 0; k < 8; ++k) d[i + k] = static_cast<std::uint8_t>(bits >> (8 * k));
-      }
-    }
+    for (Descriptor& d : world_.descriptors) d = RandomDescriptor(rng_);
     Alias(sc_.world.aliasing);
   }
 
@@ -348,18 +343,8 @@ class Builder {
       const std::uint32_t prototype = own.Below(static_cast<std::uint32_t>(o.prototypes));
       Rng shared(HashWords({world_.seed, 0x70726f746fULL, static_cast<std::uint64_t>(l.alias_group), prototype}));
       Descriptor& d = world_.descriptors[id];
-      for (int i = 0; i < kDescriptorBytes; i += 8) {
-        const std::uint64_t bits = shared.Next();
-        for (int k = 0; k < 8; ++k) d[i + k] = static_cast<std::uint8_t>(bits >> (8 * k));
-      }
-      std::uint64_t used[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-      for (int flipped = 0; flipped < o.instance_bits;) {
-        const unsigned bit = own.Below(512);
-        if (used[bit >> 6] >> (bit & 63) & 1) continue;
-        used[bit >> 6] |= 1ULL << (bit & 63);
-        d[bit >> 3] ^= static_cast<std::uint8_t>(1u << (bit & 7));
-        ++flipped;
-      }
+      d = RandomDescriptor(shared);
+      FlipDistinctBits(o.instance_bits, own, &d);
       l.prototype = static_cast<std::int32_t>(prototype);
     }
   }

@@ -7,12 +7,38 @@
 #include <vector>
 
 #include "perennial/sim/appearance.h"
+#include "perennial/sim/random.h"
 #include "perennial/sim/scenario.h"
 
 namespace perennial::sim {
 
 inline constexpr int kDescriptorBytes = 64;  // 512-bit binary descriptors
 using Descriptor = std::array<std::uint8_t, kDescriptorBytes>;
+
+// A descriptor of independent fair bits: eight bytes per draw of `rng`, low byte first.
+inline Descriptor RandomDescriptor(Rng& rng) {
+  Descriptor d;
+  for (int i = 0; i < kDescriptorBytes; i += 8) {
+    const std::uint64_t bits = rng.Next();
+    for (int k = 0; k < 8; ++k) d[i + k] = static_cast<std::uint8_t>(bits >> (8 * k));
+  }
+  return d;
+}
+
+inline void FlipBit(Descriptor* d, unsigned bit) { (*d)[bit >> 3] ^= static_cast<std::uint8_t>(1u << (bit & 7)); }
+
+// Flips the first `n` distinct bits `rng` draws: the stream's own order of bits, so the same
+// stream flips nested sets for growing n.
+inline void FlipDistinctBits(int n, Rng& rng, Descriptor* d) {
+  std::uint64_t used[kDescriptorBytes / 8] = {};
+  for (int flipped = 0; flipped < n;) {
+    const unsigned bit = rng.Below(8 * kDescriptorBytes);
+    if (used[bit >> 6] >> (bit & 63) & 1) continue;
+    used[bit >> 6] |= 1ULL << (bit & 63);
+    FlipBit(d, bit);
+    ++flipped;
+  }
+}
 
 // The smoothed route and its arc length, sampled densely enough (<= 0.5 m) for linear
 // interpolation to stay within millimetres of the smooth curve.
