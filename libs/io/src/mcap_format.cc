@@ -2,6 +2,7 @@
 
 #include <lz4frame.h>
 #include <zlib.h>
+#define ZSTD_STATIC_LINKING_ONLY  // ZSTD_decompressBound (exported by the shared library too)
 #include <zstd.h>
 
 #include <limits>
@@ -328,6 +329,14 @@ void Codecs::Decompress(std::string_view name, std::span<const uint8_t> in,
         (content > uncompressed_size || (single_frame && content != uncompressed_size))) {
       fail("zstd frame holds " + std::to_string(content) + " bytes but the chunk declares " +
            std::to_string(uncompressed_size));
+    }
+    // Whatever the frames say, the data cannot decompress to more than this (each block holds at
+    // most 128 KiB): a larger declared size is refused before it is allocated.
+    const unsigned long long bound = ZSTD_decompressBound(in.data(), in.size());
+    if (bound == ZSTD_CONTENTSIZE_ERROR) fail("zstd data is not a valid sequence of zstd frames");
+    if (uncompressed_size > bound) {
+      fail("the chunk declares " + std::to_string(uncompressed_size) + " bytes but its zstd data holds at most " +
+           std::to_string(bound));
     }
     if (!state_->zstd_d) state_->zstd_d = ZSTD_createDCtx();
     if (!state_->zstd_d) throw Error("zstd: cannot create a decompression context");
