@@ -204,6 +204,7 @@ class MapUpdate : public Simulated {
     s.after_night = LoadMap(s.map_path);
     const io::Sortie night = io::ReadSortie(Sortie("sortie_04"), {});
     const localization::SortieLocalizerOptions localize = options.localization;
+    s.night_before = localization::LocalizeSortie(s.after_dusk, night, localize);
     s.night_again = localization::LocalizeSortie(s.after_night, night, localize);
     std::printf("first: %zu vertices, %zu landmarks (%.1f s)\n", s.first.vertices_added, s.first.landmarks_added,
                 s.first.seconds);
@@ -237,7 +238,7 @@ class MapUpdate : public Simulated {
     fs::path map_path;
     UpdateResult first, afternoon, lost_night, dusk, night;
     map::Map after_first, after_afternoon, lost_night_map, after_dusk, after_night;
-    localization::SortieLocalization night_again;
+    localization::SortieLocalization night_before, night_again;
   };
   static State* state_;
 };
@@ -412,10 +413,29 @@ TEST_F(MapUpdate, AfterTheRichSessionTheNightLocalizesBetter) {
       << "before: " << before.reason << "; after: rms " << again.rms_prior_m << " localized "
       << again.localized_fraction();
   // Where ground truth can tell, the poses are truly better, not only more consistent with the
-  // odometry. (The 10 cm criterion is still missed: the simulated night has 13-25 inliers per frame
-  // along the first 40 m of the street, and those frames keep the RMS above it even against the
-  // night's own landmarks; see the report of the suite's set-up.)
-  EXPECT_LT(again.rms_gt_m, before.rms_gt_m);
+  // odometry: on the frames both localize (the RMS over all localized frames compares different
+  // frames once more of the hard ones localize), and no frame is reported localized wrongly.
+  // (The 10 cm criterion is still missed: the simulated night has 13-25 inliers per frame along
+  // the first 40 m of the street, and those frames keep the RMS above it even against the night's
+  // own landmarks; see the report of the suite's set-up.)
+  const localization::SortieLocalization& first = s.night_before;
+  ASSERT_EQ(first.iterations.size(), again.iterations.size());
+  EXPECT_EQ(first.localized_fraction(), before.localized_fraction);  // the update's own localization
+  double before_sq = 0.0, again_sq = 0.0;
+  size_t common = 0;
+  for (size_t i = 0; i < again.iterations.size(); ++i) {
+    const localization::SortieIteration& a = first.iterations[i];
+    const localization::SortieIteration& b = again.iterations[i];
+    if (!a.result.localized || !b.result.localized || !a.ground_truth) continue;
+    before_sq += (a.result.map_from_body.translation - a.ground_truth->translation).squaredNorm();
+    again_sq += (b.result.map_from_body.translation - b.ground_truth->translation).squaredNorm();
+    ++common;
+  }
+  ASSERT_GT(common, again.iterations.size() / 2);
+  EXPECT_LT(again_sq, before_sq) << common << " frames localized by both: rms_gt " << std::sqrt(before_sq / common)
+                                 << " -> " << std::sqrt(again_sq / common) << " m";
+  EXPECT_EQ(first.false_localized, std::optional<size_t>(0));
+  EXPECT_EQ(again.false_localized, std::optional<size_t>(0));
 }
 
 TEST_F(Simulated, ASortieOfAnotherRigIsRefusedAndTheMapIsUnchanged) {

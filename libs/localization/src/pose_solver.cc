@@ -419,7 +419,11 @@ PoseSolverSummary PoseSolver::Solve(
     return summary;
   }
 
-  information /= options_.keypoint_sigma_px * options_.keypoint_sigma_px;
+  // The noise the inliers show, per pixel coordinate, against the one assumed: 2n residuals,
+  // 6 unknowns (num_inliers >= needed >= 4, so the degrees of freedom are positive).
+  const double sigma_sq = options_.keypoint_sigma_px * options_.keypoint_sigma_px;
+  summary.variance_factor = std::max(1.0, squared_sum / (2.0 * num_inliers - 6.0) / sigma_sq);
+  information /= sigma_sq * summary.variance_factor;
   summary.position_sigma_m = kInfinity;
   summary.rotation_sigma_rad = kInfinity;
   summary.covariance.setConstant(kInfinity);
@@ -435,7 +439,7 @@ PoseSolverSummary PoseSolver::Solve(
     summary.position_sigma_m = std::sqrt(std::max(0.0, position_eigen.eigenvalues()(2)));
   }
   digest << ", sigma " << summary.position_sigma_m << " m / " << summary.rotation_sigma_rad
-         << " rad";
+         << " rad (variance factor " << summary.variance_factor << ")";
   if (!(summary.position_sigma_m <= options_.max_position_sigma_m) ||
       !(summary.rotation_sigma_rad <= options_.max_rotation_sigma_rad)) {
     summary.status = PoseStatus::kDegenerate;

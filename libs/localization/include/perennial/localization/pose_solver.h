@@ -29,6 +29,12 @@
 
 namespace perennial::localization {
 
+// A localized frame farther than this from the truth is a false localization: ten times the
+// decimetre a lane-level map user could tolerate, and far beyond the centimetres a right solve
+// has on every sequence here (so it counts wrong poses, not noisy ones). The solver's
+// observability bound below is derived from it.
+inline constexpr double kFalseLocalizationM = 0.5;
+
 // One keypoint of a camera of the rig matched to a map landmark.
 struct PoseCorrespondence {
   uint32_t camera_index = 0;  // into the CameraRig
@@ -64,12 +70,19 @@ struct PoseSolverOptions {
   int max_refinement_iterations = 25;  // Levenberg-Marquardt steps per round
   int max_refinement_rounds = 3;       // refine / re-classify rounds while the inlier set changes
 
-  // Observability: with this keypoint noise, the 1-sigma position (map frame, largest axis) and
-  // rotation (largest axis) uncertainties of the refined pose must not exceed the bounds below.
-  // 0.5 m and 2 degrees are far beyond what a usable fix has (centimetres, hundredths of a degree)
-  // and far below what a pose constrained only by distant or collinear points has.
+  // Observability: the 1-sigma position (map frame, largest axis) and rotation (largest axis)
+  // uncertainties of the refined pose must not exceed the bounds below. The covariance assumes
+  // this keypoint noise, or the noise the inliers show when it is larger (the a-posteriori
+  // variance factor, PoseSolverSummary::variance_factor): residuals inflated by a map or a rig
+  // that differs from the truth widen it.
   double keypoint_sigma_px = 1.0;
-  double max_position_sigma_m = 0.5;
+  // A pose reported as localized must be within kFalseLocalizationM of the truth: its 3-sigma
+  // position bound must be. A usable fix has centimetres; the main job's night frame 0 that
+  // ended 0.66 m off with 11 inliers had 0.29 m at 1 px (0.37 m with its own residuals), and
+  // passed the former 0.5 m bound.
+  double max_position_sigma_m = kFalseLocalizationM / 3.0;
+  // 2 degrees: far beyond what a usable fix has (hundredths of a degree), far below what a pose
+  // constrained only by distant or collinear points has.
   double max_rotation_sigma_rad = 0.035;
 
   // False, with the reason in `why`, when a threshold, scale or count is not positive or not
@@ -115,7 +128,11 @@ struct PoseSolverSummary {
   double final_cost = 0.0;
   // Root mean square of the inliers' reprojection error norm (px) at the final pose.
   double inlier_rms_px = 0.0;
-  // Covariance of the pose from the inliers' Jacobians at keypoint_sigma_px, over
+  // The a-posteriori variance factor: the inliers' residual variance per coordinate,
+  // sum |r|^2 / (2 n - 6), over keypoint_sigma_px^2, and at least 1 (inliers that fit better
+  // than the assumed noise do not shrink the covariance). Set with the covariance.
+  double variance_factor = 1.0;
+  // Covariance of the pose from the inliers' Jacobians at keypoint_sigma_px, times variance_factor, over
   // (w, dc): map_from_body = (R exp([w]x), c + dc), i.e. the rotation perturbed on the body side
   // (radians) and the position in the map frame (metres). All infinite when the information
   // matrix is singular. The sigmas are the square roots of the largest eigenvalues of its two

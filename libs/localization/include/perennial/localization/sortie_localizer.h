@@ -53,11 +53,6 @@ struct SortieLocalizerOptions {
   bool Check(std::string* why) const;
 };
 
-// A localized frame farther than this from the truth is a false localization: ten times the
-// decimetre a lane-level map user could tolerate, and far beyond the centimetres a right solve
-// has on every sequence here (so it counts wrong poses, not noisy ones).
-inline constexpr double kFalseLocalizationM = 0.5;
-
 struct SortieIteration {
   size_t frame_index = 0;  // in the recording
   IterationResult result;
@@ -69,7 +64,7 @@ struct SortieLocalization {
   size_t localized = 0;
   size_t relocalizations = 0;  // relocalization attempts
   size_t verified = 0;         // weak tracking solves checked by a relocalization (PoseTrackerOptions)
-  // Frames reported localized more than kFalseLocalizationM from the ground truth (none without
+  // Frames reported localized more than kFalseLocalizationM (pose_solver.h) from the ground truth (none without
   // it): a confident wrong answer, which must not happen.
   std::optional<size_t> false_localized;
   double rms_prior_m = 0.0;    // NaN when no tracking iteration was localized
