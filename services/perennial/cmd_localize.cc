@@ -27,6 +27,7 @@ struct LocalizeArgs {
   double radius = 30.0;
   std::string frames = "::";
   bool reference = false;
+  bool without_observation_sessions = false;
   std::string out;
   std::string trajectory;
   std::string initial = "ground-truth";
@@ -49,6 +50,7 @@ void Run(const LocalizeArgs& args) {
   options.selector.ranker.function = localization::ParseRankingFunction(args.ranking);
   options.selector.ranker.selection.selection_ratio = args.sr;
   if (args.max_landmarks > 0) options.selector.ranker.selection.max_landmarks = args.max_landmarks;
+  options.selector.ranker.observation_sessions = !args.without_observation_sessions;
   options.tracker.compute_reference = args.reference;
   options.initial = localization::ParseInitialPose(args.initial);
   options.downlink_budget = args.downlink_budget;
@@ -145,6 +147,8 @@ void RegisterLocalizeCommands(CLI::App& app) {
   cmd->add_option("--frames", args->frames, "START:END[:STEP] slice of the frame indices (Python's meaning)")
       ->capture_default_str();
   cmd->add_flag("--reference", args->reference, "Also solve each iteration with Omega(f0, 1.0) for r_obs");
+  cmd->add_flag("--without-observation-sessions", args->without_observation_sessions,
+                "Rank on the rich sessions' co-observations only (Z_l without observation sessions)");
   cmd->add_option("--out", args->out, "Write the result with per-iteration records to this JSON file");
   cmd->add_option("--trajectory", args->trajectory, "Write the estimated trajectory (TUM) to this file");
   cmd->add_flag("--quiet", args->quiet, "No progress on stderr");

@@ -144,6 +144,16 @@ TEST(RankingTest, ClassesGroupEqualSessionSetsIncludingObservationSessions) {
   ASSERT_EQ(zi.size(), 2u);
   EXPECT_EQ(zi[1], m.SessionIndex(SessionId(3)));
   EXPECT_THROW(classes.ClassOf(6), InputError);
+
+  // Without the observation sessions the mark of session 3 is ignored: a_obs joins {1}.
+  const AppearanceClasses rich_only(m, /*observation_sessions=*/false);
+  EXPECT_EQ(rich_only.num_classes(), 3u);
+  EXPECT_EQ(rich_only.ClassOf(a_obs), rich_only.ClassOf(a0));
+  EXPECT_EQ(rich_only.ClassSize(rich_only.ClassOf(a0)), 3u);
+  EXPECT_NE(rich_only.ClassOf(ab), rich_only.ClassOf(bb));
+  const auto z_rich = rich_only.Sessions(rich_only.ClassOf(a_obs));
+  ASSERT_EQ(z_rich.size(), 1u);
+  EXPECT_EQ(z_rich[0], SessionId(1));
 }
 
 TEST(RankingTest, F0WithFullRatioSelectsTheWholeCandidateSet) {

@@ -57,7 +57,7 @@ TEST(MapCliTest, InfoReportsVersionCountsAndSessions) {
   EXPECT_EQ(doc.at("vertices").get<size_t>(), 300u);
   EXPECT_EQ(doc.at("observations").get<size_t>(), m.observations().size());
   ASSERT_EQ(doc.at("sessions").size(), 5u);
-  size_t observation_sessions = 0;
+  size_t observation_sessions = 0, created_total = 0;
   for (const auto& s : doc.at("sessions")) {
     const Session* session = m.FindSession(SessionId(s.at("id").get<int64_t>()));
     ASSERT_NE(session, nullptr);
@@ -73,9 +73,18 @@ TEST(MapCliTest, InfoReportsVersionCountsAndSessions) {
     }
     EXPECT_EQ(s.at("landmarks").get<size_t>(), in_zl.size()) << session->name;
     EXPECT_GT(in_zl.size(), 0u);
+    // Its `created`: the landmarks it triangulated; none for an observation session.
+    size_t created = 0;
+    for (const Landmark& l : m.landmarks()) created += l.created_by == session->id;
+    EXPECT_EQ(s.at("created").get<size_t>(), created) << session->name;
+    if (session->kind == SessionKind::kObservation) {
+      EXPECT_EQ(created, 0u);
+    }
+    created_total += created;
     observation_sessions += session->kind == SessionKind::kObservation;
   }
   EXPECT_EQ(observation_sessions, 2u);
+  EXPECT_EQ(created_total, 3000u);  // every landmark has its rich session
   fs::remove_all(dir);
 }
 

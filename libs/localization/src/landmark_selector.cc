@@ -62,7 +62,7 @@ LandmarkSelector::LandmarkSelector(std::shared_ptr<const map::Map> map, const La
 void LandmarkSelector::SetMap(std::shared_ptr<const map::Map> map) {
   if (map == nullptr) throw InputError("landmark selector: no map");
   const uint32_t bytes = DescriptorBytesOf(*map);
-  auto classes = std::make_shared<const AppearanceClasses>(*map);
+  auto classes = std::make_shared<const AppearanceClasses>(*map, options_.ranker.observation_sessions);
   map_ = std::move(map);
   record_hashes_.emplace(*map_);
   classes_ = std::move(classes);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <unordered_map>
 #include <utility>
@@ -74,7 +75,7 @@ FirstChance ParseFirstChance(std::string_view name) {
 
 // ---- AppearanceClasses -------------------------------------------------------------------------
 
-AppearanceClasses::AppearanceClasses(const map::Map& map) {
+AppearanceClasses::AppearanceClasses(const map::Map& map, bool observation_sessions) {
   const size_t n = map.landmarks().size();
   num_sessions_ = map.sessions().size();
   class_of_.resize(n);
@@ -83,9 +84,19 @@ AppearanceClasses::AppearanceClasses(const map::Map& map) {
   zi_begin_.push_back(0);
   std::unordered_map<uint64_t, uint32_t> head;  // hash -> newest class with that hash
   std::vector<uint32_t> next;                   // older class with the same hash
+  std::vector<map::SessionId> rich;             // Z_l without the observation sessions
+  auto is_rich = [&map](map::SessionId s) {
+    const uint32_t index = map.SessionIndex(s);
+    return index != map::Map::kNoIndex && map.sessions()[index].kind == map::SessionKind::kRich;
+  };
   for (uint32_t l = 0; l < n; ++l) {
     landmark_id_[l] = map.landmarks()[l].id.value();
-    const std::span<const map::SessionId> z = map.SessionsObserving(l);
+    std::span<const map::SessionId> z = map.SessionsObserving(l);
+    if (!observation_sessions) {
+      rich.clear();
+      std::copy_if(z.begin(), z.end(), std::back_inserter(rich), is_rich);
+      z = rich;
+    }
     auto [it, inserted] = head.try_emplace(HashSessions(z), kNone);
     uint32_t found = kNone;
     for (uint32_t c = it->second; c != kNone; c = next[c]) {

@@ -13,7 +13,7 @@
 //   f_rank  IV 2018: f(l) = |O_[l]| / |S_[l]| over the last `rank_window` fed-back iterations
 //           (counted with repetition: a landmark selected in 3 iterations counts 3 times in S,
 //           so the score is the class's observation rate per selection), 0 when |S_[l]| = 0.
-//           [l] = {l' : Z_l' = Z_l}, over rich and observation sessions alike.
+//           [l] = {l' : Z_l' = Z_l}, over rich and observation sessions alike (observation_sessions).
 //
 // What the paper leaves open, decided here:
 // - Window. f_rank: 10 iterations (0.8 s at the paper's 12.5 Hz, ~8 m at city speed): long enough
@@ -71,7 +71,9 @@ FirstChance ParseFirstChance(std::string_view name);
 // comparing the sets). Holds no reference to the Map after construction.
 class AppearanceClasses {
  public:
-  explicit AppearanceClasses(const map::Map& map);
+  // With `observation_sessions` false, Z_l holds the rich sessions only: the ranking of the
+  // paper's "without observation sessions", as if the co-observation statistics had not grown.
+  explicit AppearanceClasses(const map::Map& map, bool observation_sessions = true);
 
   size_t num_landmarks() const { return class_of_.size(); }
   size_t num_classes() const { return class_size_.size(); }
@@ -116,6 +118,10 @@ struct RankerOptions {
   double prior_weight = 1.0;
   // Seeds the f_rand draws and the tie-break permutation.
   uint64_t seed = 1;
+  // Z_l over rich and observation sessions (the paper's method); false: rich sessions only (its
+  // "without observation sessions", AppearanceClasses). Read where the classes are built
+  // (LandmarkSelector).
+  bool observation_sessions = true;
 
   bool Check(std::string* why) const;
 };
