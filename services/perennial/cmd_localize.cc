@@ -1,8 +1,11 @@
 // perennial localize --map MAP --sortie FILE [...]: the localization loop over a whole sortie.
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <memory>
 #include <optional>
+#include <sstream>
+#include <vector>
 
 #include "commands.h"
 #include "perennial/common/error.h"
@@ -28,6 +31,7 @@ struct LocalizeArgs {
   std::string frames = "::";
   bool reference = false;
   bool without_observation_sessions = false;
+  std::string policies;
   std::string out;
   std::string trajectory;
   std::string initial = "ground-truth";
@@ -36,10 +40,74 @@ struct LocalizeArgs {
   bool quiet = false;
 };
 
+// One policy of --policies: RANKING:SR, or RANKING:SR:rich for --without-observation-sessions.
+struct Policy {
+  std::string name;
+  localization::RankingFunction ranking = localization::RankingFunction::kRank;
+  double sr = 0.2;
+  bool without_observation_sessions = false;
+};
+
+std::vector<Policy> ParsePolicies(const std::string& text) {
+  std::vector<Policy> out;
+  std::stringstream list(text);
+  std::string item;
+  while (std::getline(list, item, ',')) {
+    std::vector<std::string> parts;
+    std::stringstream fields(item);
+    for (std::string field; std::getline(fields, field, ':');) parts.push_back(field);
+    const auto bad = [&](const std::string& why) {
+      return InputError("--policies: '" + item + "' " + why + " (expected RANKING:SR or RANKING:SR:rich, e.g. frank:0.2)");
+    };
+    if (parts.size() < 2 || parts.size() > 3) throw bad("is not a policy");
+    Policy p;
+    p.name = item;
+    p.ranking = localization::ParseRankingFunction(parts[0]);
+    size_t used = 0;
+    try {
+      p.sr = std::stod(parts[1], &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != parts[1].size() || !(p.sr > 0.0 && p.sr <= 1.0)) throw bad("has no selection ratio in (0, 1]");
+    if (parts.size() == 3) {
+      if (parts[2] != "rich") throw bad("has an unknown flag '" + parts[2] + "'");
+      p.without_observation_sessions = true;
+    }
+    for (const Policy& q : out) {
+      if (q.name == p.name) throw bad("is given twice");
+    }
+    out.push_back(p);
+  }
+  if (out.empty()) throw InputError("--policies: no policy given");
+  return out;
+}
+
+// r_obs with the f_0 run as the reference: per frame, the policy's |O_k| over f_0's where f_0
+// observed any, averaged. (--reference solves f_0 again on each iteration's own prior instead;
+// the two priors differ by the two runs' pose differences, millimetres.)
+std::optional<double> ObservationRatioAgainst(const localization::SortieLocalization& run,
+                                              const localization::SortieLocalization& reference) {
+  double sum = 0.0;
+  size_t n = 0;
+  for (size_t i = 0; i < run.iterations.size() && i < reference.iterations.size(); ++i) {
+    if (const auto r = localization::ObservationRatio(run.iterations[i].result.inliers,
+                                                      reference.iterations[i].result.inliers)) {
+      sum += *r;
+      ++n;
+    }
+  }
+  return n == 0 ? std::nullopt : std::optional<double>(sum / static_cast<double>(n));
+}
+
 void Run(const LocalizeArgs& args) {
   const map::MapStore store = map::MapStore::Open(args.map, map::OpenMode::kReadOnly);
   const map::Map map = store.Load();
   if (map.landmarks().empty()) throw InputError("map " + args.map + " holds no landmark: nothing to localize against");
+  const std::vector<Policy> policies = args.policies.empty() ? std::vector<Policy>() : ParsePolicies(args.policies);
+  if (!policies.empty() && (args.reference || !args.out.empty() || !args.trajectory.empty())) {
+    throw InputError("--policies runs several localizations: --reference, --out and --trajectory are for one");
+  }
   io::Sortie sortie = io::ReadSortie(args.sortie, io::ParseFrameSlice(args.frames));
   features::ExtractorOptions extractor;
   extractor.keypoints_per_rig = args.keypoints;
@@ -54,6 +122,38 @@ void Run(const LocalizeArgs& args) {
   options.tracker.compute_reference = args.reference;
   options.initial = localization::ParseInitialPose(args.initial);
   options.downlink_budget = args.downlink_budget;
+
+  if (!policies.empty()) {
+    // One map load and one decode for all of them; each policy is a run of its own. The first
+    // f0:1.0 runs first: it is the others' r_obs reference.
+    const auto localize = [&](const Policy& p) {
+      localization::SortieLocalizerOptions o = options;
+      o.selector.ranker.function = p.ranking;
+      o.selector.ranker.selection.selection_ratio = p.sr;
+      o.selector.ranker.observation_sessions = !p.without_observation_sessions;
+      ProgressPrinter progress(!args.quiet);
+      o.progress = progress.Callback();
+      localization::SortieLocalization run = localization::LocalizeSortie(map, sortie, o);
+      progress.Finish();
+      return run;
+    };
+    const auto reference = std::find_if(policies.begin(), policies.end(), [](const Policy& p) {
+      return p.ranking == localization::RankingFunction::kF0 && p.sr == 1.0;
+    });
+    std::optional<localization::SortieLocalization> f0;
+    if (reference != policies.end()) f0 = localize(*reference);
+    nlohmann::json out = nlohmann::json::object();
+    for (auto p = policies.begin(); p != policies.end(); ++p) {
+      const localization::SortieLocalization run = p == reference ? *f0 : localize(*p);
+      nlohmann::json j = LocalizationJson(run);
+      const auto ratio = f0 ? ObservationRatioAgainst(run, *f0) : std::nullopt;
+      j["r_obs_vs_f0"] = ratio ? nlohmann::json(*ratio) : nlohmann::json();
+      out[p->name] = j;
+    }
+    PrintJson({{"frames", sortie.frames.size()}, {"policies", out}});
+    return;
+  }
+
   // What the downlink carried: the cache updates as the selector sent them.
   uint64_t downlink_bytes = 0, records = 0, deferred = 0;
   options.on_selection = [&](const localization::SelectionRequest&, const localization::Selection& selection) {
@@ -149,6 +249,17 @@ void RegisterLocalizeCommands(CLI::App& app) {
   cmd->add_flag("--reference", args->reference, "Also solve each iteration with Omega(f0, 1.0) for r_obs");
   cmd->add_flag("--without-observation-sessions", args->without_observation_sessions,
                 "Rank on the rich sessions' co-observations only (Z_l without observation sessions)");
+  cmd->add_option("--policies", args->policies,
+                  "Several runs on one map load, e.g. f0:1.0,frank:0.2,frank:0.2:rich (RANKING:SR[:rich], rich: "
+                  "--without-observation-sessions); prints each run's metrics, with r_obs_vs_f0 when f0:1.0 is one of them")
+      ->check([](const std::string& text) {
+        try {
+          ParsePolicies(text);
+        } catch (const InputError& e) {
+          return std::string(e.what());
+        }
+        return std::string();
+      });
   cmd->add_option("--out", args->out, "Write the result with per-iteration records to this JSON file");
   cmd->add_option("--trajectory", args->trajectory, "Write the estimated trajectory (TUM) to this file");
   cmd->add_flag("--quiet", args->quiet, "No progress on stderr");

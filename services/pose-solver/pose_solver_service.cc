@@ -84,7 +84,7 @@ void PoseSolverService::OnConfigure(YamlFields& f) {
   f.GetUint64("downlink_budget", 0, UINT32_MAX, &budget);
   o.downlink_budget = static_cast<uint32_t>(budget);
   int after_lost = static_cast<int>(o.tracker.relocalize_after_lost);
-  f.GetInt("relocalize_after_lost", 1, 1000000, &after_lost);
+  f.GetInt("relocalize_after_lost", 0, 1000000, &after_lost);  // 0: never skip the tracking attempt
   o.tracker.relocalize_after_lost = static_cast<uint32_t>(after_lost);
   f.GetBool("relocalize_on_failure", &o.tracker.relocalize_on_failure);
   f.GetBool("compute_reference", &o.tracker.compute_reference);

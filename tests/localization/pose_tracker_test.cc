@@ -224,6 +224,7 @@ TEST_F(TrackerTest, WithoutAFixTheFirstFrameRelocalizesAgainstTheWholeMap) {
 TEST_F(TrackerTest, DeadReckonsWhileLostAndRelocalizesAfterThreeLostFrames) {
   PoseTrackerOptions options;
   options.relocalize_on_failure = false;  // count the lost frames one by one
+  options.relocalize_after_lost = 3;
   PoseTracker tracker(world_.rig, options);
   tracker.SetInitialPose(world_.truth[0]);
   for (size_t k = 0; k < 3; ++k) {
@@ -244,6 +245,32 @@ TEST_F(TrackerTest, DeadReckonsWhileLostAndRelocalizesAfterThreeLostFrames) {
   ASSERT_TRUE(step.result.has_value());
   EXPECT_TRUE(step.result->localized);
   EXPECT_TRUE(step.result->relocalization);
+  EXPECT_EQ(tracker.lost_in_a_row(), 0u);
+}
+
+// By default the tracker never gives up its dead-reckoned prior: however long it was lost, the
+// next frame is tracked from it first (a failure would go on to a relocalization).
+TEST_F(TrackerTest, ByDefaultALostTrackerKeepsTrackingFromItsDeadReckonedPrior) {
+  PoseTrackerOptions options;
+  options.relocalize_on_failure = false;
+  ASSERT_EQ(options.relocalize_after_lost, 0u);
+  PoseTracker tracker(world_.rig, options);
+  tracker.SetInitialPose(world_.truth[0]);
+  for (size_t k = 0; k < 5; ++k) {
+    if (k > 0) tracker.AddOdometry(Motion(world_, k));
+    const SelectionRequest request = tracker.Begin(Observe(world_, k, /*empty=*/true));
+    EXPECT_EQ(request.purpose, RequestPurpose::kTrack) << k;
+    EXPECT_FALSE(tracker.Continue(Answer(request)).result->localized);
+  }
+  EXPECT_EQ(tracker.lost_in_a_row(), 5u);
+  tracker.AddOdometry(Motion(world_, 5));
+  const SelectionRequest request = tracker.Begin(Observe(world_, 5));
+  EXPECT_EQ(request.purpose, RequestPurpose::kTrack);
+  const TrackerStep step = tracker.Continue(Answer(request));
+  ASSERT_TRUE(step.result.has_value());
+  EXPECT_TRUE(step.result->localized) << step.result->status;
+  EXPECT_FALSE(step.result->relocalization);
+  EXPECT_LT((step.result->map_from_body.translation - world_.truth[5].translation).norm(), kPoseTolerance);
   EXPECT_EQ(tracker.lost_in_a_row(), 0u);
 }
 

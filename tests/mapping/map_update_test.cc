@@ -364,13 +364,14 @@ TEST_F(MapUpdate, AStricterThresholdMakesTheDuskARichSession) {
   map::CheckInvariants(s.after_dusk);
 }
 
-// Against a daylight map the night localizes nowhere, so nothing ties it to the map: it is posed
-// by its reference trajectory (the frame the first session was posed in), not by odometry from
-// the first frame, which drifts.
+// Against a daylight map the night localizes (almost) nowhere: one frame of 187, tracked from
+// its dead-reckoned prior. Posed from it by odometry the session drifts away from the map's frame
+// (0.33 m RMS), so it is posed by its reference trajectory (the frame the first session was posed
+// in): its frames are farther from a localized frame than max_dead_reckoned_m.
 TEST_F(MapUpdate, TheNightOfADaylightMapIsARichSessionPosedByItsReferenceTrajectory) {
   const State& s = *state_;
   ASSERT_EQ(s.lost_night.decision.kind, UpdateKind::kRich);
-  EXPECT_EQ(s.lost_night.decision.localized_fraction, 0.0);
+  EXPECT_LT(s.lost_night.decision.localized_fraction, 0.05);
   EXPECT_EQ(s.lost_night.placement, Placement::kReference);
   EXPECT_NE(s.lost_night.decision.reason.find("reference trajectory"), std::string::npos) << s.lost_night.decision.reason;
   EXPECT_GT(s.lost_night.landmarks_added, 0u);

@@ -40,10 +40,6 @@ bool PoseTrackerOptions::Check(std::string* why) const {
     *why = "relocalization_solver: " + inner;
     return false;
   }
-  if (relocalize_after_lost == 0) {
-    *why = "relocalize_after_lost must be at least 1";
-    return false;
-  }
   return true;
 }
 
@@ -207,7 +203,8 @@ SelectionRequest PoseTracker::Begin(const msg::FeatureFrame& frame) {
   open.result.prior_map_from_body = open.prior.value_or(geometry::Rigid3d());
   open.result.map_from_body = open.result.prior_map_from_body;
   open_ = std::move(open);
-  const bool track = open_->prior && lost_in_a_row_ < options_.relocalize_after_lost;
+  const bool track =
+      open_->prior && (options_.relocalize_after_lost == 0 || lost_in_a_row_ < options_.relocalize_after_lost);
   SelectionRequest request = MakeRequest(track ? RequestPurpose::kTrack : RequestPurpose::kRelocalize);
   open_->result.request_id = request.request_id;
   return request;

@@ -4,11 +4,16 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <iomanip>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <set>
+#include <sstream>
+#include <string>
 #include <variant>
+#include <vector>
 
 #include "perennial/common/error.h"
 #include "perennial/features/sortie_features.h"
@@ -63,6 +68,38 @@ std::vector<std::optional<geometry::Rigid3d>> FramePoses(const localization::Sor
     }
   }
   return poses;
+}
+
+// The longest distance, along the trajectory of the frames' poses (localized or dead-reckoned),
+// from a frame to the nearest localized frame; infinite when none localized.
+double LongestDeadReckoning(const localization::SortieLocalization& run) {
+  const size_t n = run.iterations.size();
+  std::vector<double> along(n, 0.0);  // distance travelled up to frame k
+  for (size_t k = 1; k < n; ++k) {
+    along[k] = along[k - 1] + (run.iterations[k].result.map_from_body.translation -
+                               run.iterations[k - 1].result.map_from_body.translation)
+                                  .norm();
+  }
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  std::vector<double> nearest(n, kInf);
+  double last = -kInf;  // position along the trajectory of the last localized frame so far
+  for (size_t k = 0; k < n; ++k) {
+    if (run.iterations[k].result.localized) last = along[k];
+    nearest[k] = along[k] - last;
+  }
+  last = kInf;
+  double longest = n == 0 ? kInf : 0.0;
+  for (size_t k = n; k-- > 0;) {
+    if (run.iterations[k].result.localized) last = along[k];
+    longest = std::max(longest, std::min(nearest[k], last - along[k]));
+  }
+  return longest;
+}
+
+std::string FormatMetres(double metres) {
+  std::ostringstream out;
+  out << std::fixed << std::setprecision(1) << metres << " m";
+  return out.str();
 }
 
 const msg::CameraFeatures* FindCamera(const msg::FeatureFrame& frame, uint32_t camera_index) {
@@ -166,17 +203,20 @@ PreparedUpdate PrepareLocalized(const map::Map& map, io::Sortie& sortie, const s
 
   // ---- rich session: keyframes posed by the localization, the inliers excluded from new tracks
   start = Clock::now();
-  const bool localized_nowhere =
-      std::none_of(run.iterations.begin(), run.iterations.end(),
-                   [](const localization::SortieIteration& it) { return it.result.localized; });
-  if (localized_nowhere && ReferenceSpansFrames(sortie)) {
+  const double dead_reckoned_m = LongestDeadReckoning(run);
+  if (dead_reckoned_m > options.max_dead_reckoned_m && ReferenceSpansFrames(sortie)) {
     // Nothing ties the sortie to the map, and odometry from the first frame's prior drifts: the
     // City's 17:30 sortie, lost against the day map, was placed 1.7 m RMS off the true frame by it
     // (0.7 m after the adjustment), and every night sortie that later localized against its
     // landmarks was 0.7 m off too. Its reference trajectory (GNSS/INS on a vehicle, ground truth
     // in the simulator) is the frame the first session was posed in, so it is posed by that, the
     // same way and without an adjustment (there is no map observation to adjust against).
-    result.decision.reason += "; no frame localized: posed by the sortie's reference trajectory";
+    result.decision.reason += std::isfinite(dead_reckoned_m)
+                                  ? "; a frame " + FormatMetres(dead_reckoned_m) +
+                                        " from the nearest localized frame (more than " +
+                                        FormatMetres(options.max_dead_reckoned_m) +
+                                        "): posed by the sortie's reference trajectory"
+                                  : "; no frame localized: posed by the sortie's reference trajectory";
     map::RichSessionInput input = BuildFromReference(sortie, path, options, &result);
     result.vertices_rms_gt_before_m = result.vertices_rms_gt_m = VerticesRmsGt(sortie, input.vertices);
     p.commit.change = std::move(input);

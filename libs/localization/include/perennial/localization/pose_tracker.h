@@ -21,8 +21,8 @@
 // - A tracking iteration that fails is retried at once as a relocalization around its prior
 //   (relocalize_on_failure): the prior was wrong, or the selection missed what the frame sees.
 // - One that still fails keeps the dead-reckoned prior, so the next one searches where the
-//   vehicle should be; after relocalize_after_lost failures in a row every iteration is a
-//   relocalization around the dead-reckoned pose until one succeeds.
+//   vehicle should be, tracking from it first again (relocalize_after_lost: by default the
+//   tracker never gives up its dead-reckoned prior for relocalizations alone).
 // - The feedback O_k of a kTrack selection goes out with the next request.
 //
 // Deterministic: no clock decides anything (IterationResult::seconds only measures), and the
@@ -68,11 +68,17 @@ struct PoseTrackerOptions {
     o.ransac_max_iterations = 20000;
     return o;
   }();
-  // Consecutive lost iterations before relocalizing. Dead-reckoning over 3 frames (0.24 s at
-  // 12.5 Hz) drifts by millimetres, well inside the guided-matching radius, so short losses (a
-  // blurred frame, a truck in front) are bridged by tracking; longer ones mean the prior is
-  // probably wrong.
-  uint32_t relocalize_after_lost = 3;
+  // Consecutive lost iterations after which the tracking attempt is skipped and every iteration
+  // is a relocalization around the dead-reckoned pose until one succeeds; 0: never skipped.
+  // Never, by default: a failed tracking attempt is followed by a relocalization anyway
+  // (relocalize_on_failure), and wheel odometry keeps the dead-reckoned prior within the
+  // guided-matching radius for hundreds of metres, where it finds matches that the
+  // relocalization's descriptor-only matching misses among repeated structure under changed
+  // light. The quick scenario's dusk (seed 1, the development seed) with Omega(f_rank, 0.2):
+  // after 3 lost frames, 149 of 191 frames localized, every 3rd frame 19 of 64; tracked first,
+  // 177 of 191 and 61 of 64, none of them falsely. Without odometry the constant-velocity prior
+  // drifts away within seconds; a bound then saves the tracking attempts' selections.
+  uint32_t relocalize_after_lost = 0;
   bool relocalize_on_failure = true;
   // A tracking solve that keeps fewer inliers than this share of the previous tracking solve's
   // is checked by a second hypothesis: a relocalization around its prior (as after a failure),

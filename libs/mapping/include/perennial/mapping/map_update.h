@@ -83,6 +83,15 @@ struct UpdateOptions {
   // sortie after it localized 0.7 m off the true frame (rms_gt); with 17:22 a rich session, the
   // night localizes at 2-3 cm (bench/map_update/README.md).
   double min_localized_fraction = 0.95;
+  // A rich session is posed by its localization (localized frames, and odometry between them)
+  // only when every frame is within this distance along its trajectory of a localized frame;
+  // otherwise, when its reference trajectory spans its frames, by that (as a sortie that
+  // localized nowhere is). The quick scenario's night, against a daylight map, localized one
+  // frame of 187 (1.4 cm from the truth); posed from it by odometry its vertices ended 0.33 m RMS
+  // from the truth, and the next night localized 0.33 m off against its landmarks. The simulated
+  // odometry drifted 0.14 m over the 42 m before that frame (about 3 mm/m), so 10 m keeps a
+  // dead-reckoned vertex within a few centimetres of its anchor, under threshold_m.
+  double max_dead_reckoned_m = 10.0;
   // The offline localization. Offline there is no downlink to budget, so every candidate is used:
   // Omega(f_0, 1.0), the paper's reference policy (see OfflineLocalizationOptions). The decision is
   // then about the map's coverage, not about the online selection.
