@@ -303,6 +303,47 @@ TEST(PoseSolverTest, ThePriorCompetesWithRansac) {
   EXPECT_LT(NormalizedSquaredError(far_summary, scene.map_from_body), 22.5);
 }
 
+// Two consistent sets of matches: `right` at the prior, `wrong` at a pose 0.8 m away (repeated
+// structure matched to the wrong instances, or landmarks of a misplaced session). The larger
+// wrong set wins RANSAC; when the prior keeps at least half as many matches as the refined pose,
+// the pose is ambiguous and refused; when it keeps fewer, the refined pose stands.
+TEST(PoseSolverTest, APoseFarFromAPriorThatIsAboutAsWellSupportedIsAmbiguous) {
+  const CameraRig rig = FisheyeRig();
+  const Scene right = MakeScene(rig, 60, 0.5, 0.0, 11);
+  const Scene other = MakeScene(rig, 100, 0.5, 0.0, 12);
+  const Rigid3d wrong_pose = right.map_from_body * Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.8, 0.0, 0.0));
+  auto combined = [&](int num_right) {
+    std::vector<PoseCorrespondence> c(right.correspondences.begin(), right.correspondences.begin() + num_right);
+    for (PoseCorrespondence w : other.correspondences) {
+      w.point_in_map = wrong_pose * (other.map_from_body.Inverse() * w.point_in_map);
+      c.push_back(w);
+    }
+    return c;
+  };
+  PoseSolverOptions options;
+  options.keypoint_sigma_px = 0.5;
+  const PoseSolver solver(rig, options);
+  const PoseSolverSummary ambiguous = solver.Solve(combined(60), right.map_from_body);
+  EXPECT_EQ(ambiguous.status, PoseStatus::kDegenerate) << ambiguous.reason;
+  EXPECT_NE(ambiguous.reason.find("ambiguous"), std::string::npos) << ambiguous.reason;
+  EXPECT_GE(ambiguous.prior_support, 60);
+  EXPECT_LT(PositionError(ambiguous.map_from_body, wrong_pose), 0.05);  // the wrong set won
+
+  const PoseSolverSummary clear = solver.Solve(combined(30), right.map_from_body);
+  ASSERT_TRUE(clear.success()) << clear.reason;
+  EXPECT_LT(PositionError(clear.map_from_body, wrong_pose), 0.05);
+  // The prior also explains some of the wrong set (distant points move little over 0.8 m), but
+  // fewer than half of the refined pose's inliers.
+  EXPECT_LT(clear.prior_support, PoseSolverOptions().ambiguous_prior_share * static_cast<double>(clear.inliers.size()));
+
+  options.ambiguous_prior_share = 0.0;  // off
+  EXPECT_TRUE(PoseSolver(rig, options).Solve(combined(60), right.map_from_body).success());
+  // Without a prior there is no second hypothesis to compare with.
+  const PoseSolverSummary no_prior = solver.Solve(combined(60));
+  EXPECT_TRUE(no_prior.success()) << no_prior.reason;
+  EXPECT_EQ(no_prior.prior_support, -1);
+}
+
 TEST(PoseSolverTest, IsDeterministicForAGivenSeed) {
   const CameraRig rig = FisheyeRig();
   const Scene scene = MakeScene(rig, 300, 0.5, 0.4, 8);

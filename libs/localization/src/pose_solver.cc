@@ -137,6 +137,9 @@ bool PoseSolverOptions::Check(std::string* why) const {
   if (!positive(max_rotation_sigma_rad) && max_rotation_sigma_rad != kInfinity) {
     return fail("max_rotation_sigma_rad must be positive");
   }
+  if (!(ambiguous_prior_share >= 0.0 && ambiguous_prior_share <= 1.0)) {
+    return fail("ambiguous_prior_share must be in [0, 1] (0: off)");
+  }
   return true;
 }
 
@@ -447,6 +450,28 @@ PoseSolverSummary PoseSolver::Solve(
                      Format(options_.max_position_sigma_m) + " m / " +
                      Format(options_.max_rotation_sigma_rad) + " rad)";
     return summary;
+  }
+  if (prior_map_from_body) {
+    // The second hypothesis: how many correspondences the prior itself explains.
+    const geometry::Rigid3d prior_body_from_map = prior_map_from_body->Inverse();
+    const Eigen::Matrix3d prior_rotation = prior_body_from_map.RotationMatrix();
+    summary.prior_support = 0;
+    Eigen::Vector2d residual;
+    for (int u = 0; u < summary.num_usable; ++u) {
+      if (TermResidual(terms[u], prior_rotation, prior_body_from_map.translation, &residual) &&
+          residual.norm() <= options_.inlier_threshold_px) {
+        ++summary.prior_support;
+      }
+    }
+    const double moved = (summary.map_from_body.translation - prior_map_from_body->translation).norm();
+    if (options_.ambiguous_prior_share > 0.0 && moved > kFalseLocalizationM &&
+        summary.prior_support >= options_.ambiguous_prior_share * num_inliers) {
+      summary.status = PoseStatus::kDegenerate;
+      summary.reason = "ambiguous: the prior, " + Format(moved) + " m away, keeps " +
+                       std::to_string(summary.prior_support) + " correspondences within " +
+                       Format(options_.inlier_threshold_px) + " px against the pose's " + digest.str();
+      return summary;
+    }
   }
   summary.status = PoseStatus::kSuccess;
   summary.reason = digest.str();

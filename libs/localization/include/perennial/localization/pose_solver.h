@@ -84,6 +84,14 @@ struct PoseSolverOptions {
   // 2 degrees: far beyond what a usable fix has (hundredths of a degree), far below what a pose
   // constrained only by distant or collinear points has.
   double max_rotation_sigma_rad = 0.035;
+  // A second hypothesis: a refined pose more than kFalseLocalizationM from the prior is
+  // ambiguous (reported kDegenerate) when the prior itself keeps at least this share of the
+  // refined pose's inlier count within inlier_threshold_px. A wrong prior (a constant-velocity
+  // guess while the car accelerates, a GNSS fix metres off) keeps few of the matches that agree
+  // with the true pose; a right one that lost to a consistent wrong pose keeps many: the City's
+  // 17:50 sortie (seed 3, held out) tracked its first frame from the exact fix to a pose 0.53 m
+  // off with 24 inliers, which the covariance bound passed. 0 turns the check off.
+  double ambiguous_prior_share = 0.5;
 
   // False, with the reason in `why`, when a threshold, scale or count is not positive or not
   // finite, the confidence is not in (0, 1), or the inlier threshold exceeds the RANSAC one.
@@ -96,7 +104,8 @@ enum class PoseStatus : uint8_t {
   kRansacFailed,           // no hypothesis (nor the prior) reached min_inliers
   kTooFewInliers,          // the refined pose keeps fewer than min_inliers
   kRefinementFailed,       // the refinement found no finite pose
-  kDegenerate,             // the inliers do not constrain the pose (see the sigma bounds)
+  kDegenerate,             // the inliers do not constrain the pose (the sigma bounds), or the prior
+                           // far from it is about as well supported (ambiguous_prior_share)
 };
 
 // "success", "too-few-correspondences", "ransac-failed", "too-few-inliers", "refinement-failed",
@@ -121,6 +130,9 @@ struct PoseSolverSummary {
   int ransac_iterations = 0;  // hypotheses OpenGV evaluated
   int ransac_inliers = 0;     // inliers of the initialization under the angular threshold
   bool initialized_from_prior = false;
+  // Correspondences within inlier_threshold_px at the prior (-1 without a prior): the support of
+  // the second hypothesis (ambiguous_prior_share).
+  int prior_support = -1;
   int refinement_rounds = 0;
   int refinement_iterations = 0;  // Levenberg-Marquardt steps over all rounds
   // The final cost of the last round: 1/2 sum of the robust loss of the squared pixel
