@@ -62,7 +62,11 @@ std::vector<Policy> ParsePolicies(const std::string& text) {
     if (parts.size() < 2 || parts.size() > 3) throw bad("is not a policy");
     Policy p;
     p.name = item;
-    p.ranking = localization::ParseRankingFunction(parts[0]);
+    try {
+      p.ranking = localization::ParseRankingFunction(parts[0]);
+    } catch (const InputError& e) {
+      throw bad(std::string("names no ranking: ") + e.what());
+    }
     size_t used = 0;
     try {
       p.sr = std::stod(parts[1], &used);
@@ -101,13 +105,13 @@ std::optional<double> ObservationRatioAgainst(const localization::SortieLocaliza
 }
 
 void Run(const LocalizeArgs& args) {
-  const map::MapStore store = map::MapStore::Open(args.map, map::OpenMode::kReadOnly);
-  const map::Map map = store.Load();
-  if (map.landmarks().empty()) throw InputError("map " + args.map + " holds no landmark: nothing to localize against");
   const std::vector<Policy> policies = args.policies.empty() ? std::vector<Policy>() : ParsePolicies(args.policies);
   if (!policies.empty() && (args.reference || !args.out.empty() || !args.trajectory.empty())) {
     throw InputError("--policies runs several localizations: --reference, --out and --trajectory are for one");
   }
+  const map::MapStore store = map::MapStore::Open(args.map, map::OpenMode::kReadOnly);
+  const map::Map map = store.Load();
+  if (map.landmarks().empty()) throw InputError("map " + args.map + " holds no landmark: nothing to localize against");
   io::Sortie sortie = io::ReadSortie(args.sortie, io::ParseFrameSlice(args.frames));
   features::ExtractorOptions extractor;
   extractor.keypoints_per_rig = args.keypoints;
@@ -251,15 +255,7 @@ void RegisterLocalizeCommands(CLI::App& app) {
                 "Rank on the rich sessions' co-observations only (Z_l without observation sessions)");
   cmd->add_option("--policies", args->policies,
                   "Several runs on one map load, e.g. f0:1.0,frank:0.2,frank:0.2:rich (RANKING:SR[:rich], rich: "
-                  "--without-observation-sessions); prints each run's metrics, with r_obs_vs_f0 when f0:1.0 is one of them")
-      ->check([](const std::string& text) {
-        try {
-          ParsePolicies(text);
-        } catch (const InputError& e) {
-          return std::string(e.what());
-        }
-        return std::string();
-      });
+                  "--without-observation-sessions); prints each run's metrics, with r_obs_vs_f0 when f0:1.0 is one of them");
   cmd->add_option("--out", args->out, "Write the result with per-iteration records to this JSON file");
   cmd->add_option("--trajectory", args->trajectory, "Write the estimated trajectory (TUM) to this file");
   cmd->add_flag("--quiet", args->quiet, "No progress on stderr");

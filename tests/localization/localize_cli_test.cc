@@ -114,6 +114,36 @@ TEST_F(LocalizeCli, OnAMultiSessionMapFRankKeepsClearlyMoreObservationsThanFRand
   EXPECT_GT(rank, 1.5 * random) << "f_rank " << rank << ", f_rand " << random;
 }
 
+// --policies runs each policy as a run of its own on one map load: the same figures as a
+// separate command, and r_obs against the f0:1.0 run of the same invocation.
+TEST_F(LocalizeCli, PoliciesAreRunsOfTheirOwnOnOneMapLoad) {
+  const auto many = Localize("sortie_01", "--frames ::3 --policies frank:0.2,f0:1.0,frank:0.2:rich");
+  ASSERT_EQ(many.exit_code, 0) << many.err;
+  const json policies = json::parse(many.out).at("policies");
+  ASSERT_EQ(policies.size(), 3u);
+  const auto one = Localize("sortie_01", "--frames ::3 --ranking frank --sr 0.2");
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  const json alone = json::parse(one.out);
+  const json& frank = policies.at("frank:0.2");
+  for (const char* key : {"iterations", "localized", "rms_gt_m", "rms_prior_m", "r_sel"}) {
+    EXPECT_EQ(frank.at(key), alone.at(key)) << key;
+  }
+  EXPECT_EQ(policies.at("f0:1.0").at("r_obs_vs_f0").get<double>(), 1.0);
+  const double r_obs = frank.at("r_obs_vs_f0").get<double>();
+  EXPECT_GT(r_obs, 0.0);
+  EXPECT_LT(r_obs, 1.0);
+  // A map of one rich session has no observation session to leave out: the same run.
+  EXPECT_EQ(policies.at("frank:0.2:rich").at("rms_gt_m"), frank.at("rms_gt_m"));
+  for (const std::string bad : {"frank:2", "fbest:0.2", "frank:0.2:x", "frank", "frank:0.2,frank:0.2"}) {
+    const auto run = Localize("sortie_01", "--policies " + bad);
+    EXPECT_EQ(run.exit_code, 1) << bad;
+    EXPECT_NE(run.err.find("--policies"), std::string::npos) << bad << ": " << run.err;
+  }
+  const auto with_reference = Localize("sortie_01", "--policies frank:0.2 --reference");
+  EXPECT_EQ(with_reference.exit_code, 1);
+  EXPECT_NE(with_reference.err.find("--reference"), std::string::npos) << with_reference.err;
+}
+
 TEST_F(LocalizeCli, BadInputIsAClearError) {
   auto run = Localize("sortie_01", "--ranking fbest");
   EXPECT_EQ(run.exit_code, 1);
