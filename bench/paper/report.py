@@ -188,7 +188,7 @@ def world_section(world, runs, out_dir, lines, figures):
     n = len(runs[0]["sorties"])
     lines.append(f"{n} sorties, in time order. Mean over the seeds, [min, max] in brackets.\n")
     # Rich sessions.
-    lines.append("| map | rich sessions (paper) | which | landmarks at the end | false localizations |")
+    lines.append("| map | rich sessions (paper) | which | landmarks at the end | false localizations (all its runs) |")
     lines.append("| --- | --- | --- | --- | --- |")
     for budget in budgets:
         counts = [sum(1 for st in r["steps"][budget] if st["ingest"]["kind"] in ("rich", "first")) for r in runs]
@@ -228,6 +228,33 @@ def world_section(world, runs, out_dir, lines, figures):
                 cells.append(f"{fmt_ms(shares, 2)}; worst {'a lost sortie' if w == float('inf') else fmt(w)}")
             lines.append(f"| {'final ' if regression else ''}{budget} | " + " | ".join(cells) + " |")
         lines.append("")
+    # The regression: the final map against the map of its time, per sortie.
+    lines.append("**The regression**: sorties whose RMS against the final map is worse than against the map of its "
+                 "time by more than that RMS's own uncertainty (1/sqrt(2N) over its N localized frames), or that "
+                 "localize in 5 % fewer frames; over the seeds and sorties after the first.\n")
+    lines.append("| map | " + " | ".join(f"{POLICY_LABEL[p]} {m}" for p in ("f0:1.0", "frank:0.2")
+                                        for m in ("rms_prior", "rms_gt")) + " |")
+    lines.append("| --- |" + " --- |" * 4)
+    for budget in budgets:
+        cells = []
+        for policy in ("f0:1.0", "frank:0.2"):
+            for metric in ("rms_prior_m", "rms_gt_m"):
+                worse = total = 0
+                for r in runs:
+                    for k, st in enumerate(r["steps"][budget]):
+                        then = (st.get("evaluation") or {}).get(policy)
+                        if not then or rms(then, metric) is None:
+                            continue
+                        final = r["regression"][budget][k][policy]
+                        total += 1
+                        tolerance = 1.0 / math.sqrt(2.0 * then["localized"])
+                        if (rms(final, metric) is None or final["localized"] < 0.95 * then["localized"] or
+                                rms(final, metric) > rms(then, metric) * (1.0 + tolerance)):
+                            worse += 1
+                figures[f"{world}_regression_worse_{budget}_{policy}_{metric}"] = [worse, total]
+                cells.append(f"{worse} of {total}")
+        lines.append(f"| {budget} | " + " | ".join(cells) + " |")
+    lines.append("")
     # f_rank against f_0.
     for budget in budgets:
         ratios = []
@@ -273,6 +300,32 @@ def world_section(world, runs, out_dir, lines, figures):
     lines.append(f"![{world} r_obs]({name})\n")
 
 
+def real_section(path, lines, figures):
+    """The real slices (real.py), next to the stock OpenCV peer (bench/peer_opencv)."""
+    with open(path) as f:
+        real = json.load(f)
+    lines.append("## Real slices (bench/paper/real.py)\n")
+    lines.append("Ω(f_0, 1.0); KITTI 07 without odometry (constant-velocity prior), so at every 4th and 6th frame the "
+                 "car moves 2-3 m and accelerates between them. A false localization is a frame reported localized "
+                 "more than 0.5 m from the truth.\n")
+    lines.append("| slice | map frames | localized frames | keypoints | localized | false | rms_gt | ms / iteration |")
+    lines.append("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    for r in real["runs"]:
+        rms_gt = r.get("rms_gt_m")
+        rms_text = "–" if rms_gt is None else (f"{rms_gt * 1000:.2f} mm" if rms_gt < 0.01 else f"{rms_gt * 100:.2f} cm")
+        lines.append(f"| {r['slice']} | {r['map_frames']} | {r['frames']} | {r['keypoints']} | "
+                     f"{r['localized']}/{r['iterations']} | {r['false_localized']} | {rms_text} | "
+                     f"{r['ms_per_iteration']:.2f} |")
+        figures[f"real_{r['slice']}_{r['frames']}_{r['keypoints']}"] = r
+    lines.append("")
+    lines.append("The stock OpenCV peer (`bench_peer_opencv`, figures of bench/peer_opencv/README.md, ORB 2000, "
+                 "brute-force matching, `solvePnPRansac`): KITTI 07 (`::2` / `1::2`) 80/80 at 2.82 m RMS (three "
+                 "frames 10-18 m off; 2.05 cm with its map's points deeper than 500 m dropped), EuRoC 48/48 at "
+                 "1.43 mm. On EuRoC the camera moves 2.3 mm over the excerpt, so the trivial estimate \"the mean map "
+                 "position\" scores 1.12 mm and \"where the last map frame was\" 1.34 mm: that protocol cannot "
+                 "tell a localizer from a guess, and the KITTI strides are the discriminating real protocol here.\n")
+
+
 def main():
     out_dir = sys.argv[1] if len(sys.argv) > 1 else os.path.join(HERE, "results")
     with open(os.path.join(out_dir, "results.json")) as f:
@@ -287,6 +340,8 @@ def main():
         runs = [r for r in results["runs"] if r["world"] == world]
         if runs:
             world_section(world, runs, out_dir, lines, figures)
+    if os.path.exists(os.path.join(out_dir, "real.json")):
+        real_section(os.path.join(out_dir, "real.json"), lines, figures)
     with open(os.path.join(out_dir, "figures.json"), "w") as f:
         json.dump(figures, f, indent=1)
     with open(os.path.join(out_dir, "report.md"), "w") as f:

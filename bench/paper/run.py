@@ -161,8 +161,9 @@ class World:
                         for j in range(k):  # the unsummarized chain starts at 0
                             self.steps[budget_name(b)][j] = self.steps[name][j]
                         forks.append(self.pool.submit(self.chain, b, k, fork_path, evaluation))
-            if os.path.exists(snapshot):
-                os.remove(snapshot)
+            for suffix in ("", "-wal", "-shm"):  # what the reader left beside it too
+                if os.path.exists(snapshot + suffix):
+                    os.remove(snapshot + suffix)
         for f in forks:
             f.result()
         return map_path
