@@ -125,6 +125,25 @@ TEST(Fleet, AKilledSelectorsVehiclesMoveToTheOtherSelectorOfThePool) {
     return n;
   };
 
+  // The members must have heard each other before the vehicles start: until then a member alone
+  // answers every vehicle, and on a loaded machine that can last past frame 20 (CI of 866fe21:
+  // the survivor answered car-1's first 45 requests). Statuses come once a second.
+  const auto members_heard = [&](const std::string& selector) {
+    size_t n = 0;
+    for (const msg::ServiceStatus& s : statuses.Read()) {
+      if (s.name != selector) continue;
+      const auto detail = nlohmann::json::parse(s.detail_json, nullptr, false);
+      if (!detail.is_discarded() && detail.contains("pool_members")) n = detail["pool_members"].size();
+    }
+    return n;
+  };
+  const auto heard_by = Clock::now() + std::chrono::seconds(30);
+  while ((members_heard(a) < 2 || members_heard(b) < 2) && Clock::now() < heard_by) {
+    statuses.WaitForData(std::chrono::milliseconds(200));
+  }
+  ASSERT_EQ(members_heard(a), 2u) << "selector a did not hear b";
+  ASSERT_EQ(members_heard(b), 2u) << "selector b did not hear a";
+
   const fs::path out1 = dir / "play1.json", out2 = dir / "play2.json";
   ChildProcess play1({bin, "play", "--sortie", afternoon.string(), "--vehicle", first, "--rate", "1", "--quiet", "--wait",
                       "60", "--tag", tag, "--out", out1.string()});
