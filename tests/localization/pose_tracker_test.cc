@@ -139,6 +139,22 @@ class TrackerTest : public ::testing::Test {
   World world_ = MakeWorld();
   LandmarkSelector selector_{world_.map, SelectorOptions()};
   Selection Answer(const SelectionRequest& request) { return selector_.Select("car", request); }
+  // From the true first pose, frames 0..n-1 without keypoints: each is tracked from the
+  // dead-reckoned prior, which follows the (exact) odometry, and lost.
+  void LoseFrames(PoseTracker* tracker, size_t n) {
+    const World& world = world_;
+    tracker->SetInitialPose(world.truth[0]);
+    for (size_t k = 0; k < n; ++k) {
+      if (k > 0) tracker->AddOdometry(Motion(world, k));
+      const SelectionRequest request = tracker->Begin(Observe(world, k, /*empty=*/true));
+      EXPECT_EQ(request.purpose, RequestPurpose::kTrack) << k;
+      EXPECT_LT((request.prior_map_from_body->translation - world.truth[k].translation).norm(), 1e-9) << k;
+      const TrackerStep step = tracker->Continue(Answer(request));
+      ASSERT_TRUE(step.result.has_value());
+      EXPECT_FALSE(step.result->localized) << k;
+    }
+    EXPECT_EQ(tracker->lost_in_a_row(), n);
+  }
 };
 
 // 0.3 px of keypoint noise on hundreds of landmarks 4-40 m away puts the pose within millimetres;
@@ -226,18 +242,7 @@ TEST_F(TrackerTest, DeadReckonsWhileLostAndRelocalizesAfterThreeLostFrames) {
   options.relocalize_on_failure = false;  // count the lost frames one by one
   options.relocalize_after_lost = 3;
   PoseTracker tracker(world_.rig, options);
-  tracker.SetInitialPose(world_.truth[0]);
-  for (size_t k = 0; k < 3; ++k) {
-    if (k > 0) tracker.AddOdometry(Motion(world_, k));
-    const SelectionRequest request = tracker.Begin(Observe(world_, k, /*empty=*/true));
-    EXPECT_EQ(request.purpose, RequestPurpose::kTrack) << k;
-    // The prior follows the (exact) odometry: dead-reckoning.
-    EXPECT_LT((request.prior_map_from_body->translation - world_.truth[k].translation).norm(), 1e-9);
-    const TrackerStep step = tracker.Continue(Answer(request));
-    ASSERT_TRUE(step.result.has_value());
-    EXPECT_FALSE(step.result->localized);
-  }
-  EXPECT_EQ(tracker.lost_in_a_row(), 3u);
+  LoseFrames(&tracker, 3);
   tracker.AddOdometry(Motion(world_, 3));
   const SelectionRequest request = tracker.Begin(Observe(world_, 3));
   EXPECT_EQ(request.purpose, RequestPurpose::kRelocalize);
@@ -255,14 +260,7 @@ TEST_F(TrackerTest, ByDefaultALostTrackerKeepsTrackingFromItsDeadReckonedPrior) 
   options.relocalize_on_failure = false;
   ASSERT_EQ(options.relocalize_after_lost, 0u);
   PoseTracker tracker(world_.rig, options);
-  tracker.SetInitialPose(world_.truth[0]);
-  for (size_t k = 0; k < 5; ++k) {
-    if (k > 0) tracker.AddOdometry(Motion(world_, k));
-    const SelectionRequest request = tracker.Begin(Observe(world_, k, /*empty=*/true));
-    EXPECT_EQ(request.purpose, RequestPurpose::kTrack) << k;
-    EXPECT_FALSE(tracker.Continue(Answer(request)).result->localized);
-  }
-  EXPECT_EQ(tracker.lost_in_a_row(), 5u);
+  LoseFrames(&tracker, 5);
   tracker.AddOdometry(Motion(world_, 5));
   const SelectionRequest request = tracker.Begin(Observe(world_, 5));
   EXPECT_EQ(request.purpose, RequestPurpose::kTrack);
