@@ -1,6 +1,6 @@
 # The scenario simulator: worlds, appearance, trajectories, sensors (perennial simulate).
 perennial_add_library(sim
-  SOURCES src/scenario.cc src/appearance.cc src/route.cc src/world.cc src/simulator.cc
+  SOURCES src/scenario.cc src/appearance.cc src/route.cc src/world.cc src/gnss.cc src/simulator.cc
           ${CMAKE_CURRENT_BINARY_DIR}/generated/scenarios_text.cc
   PUBLIC_LINK perennial::geometry perennial::io perennial::msg perennial::common
   PRIVATE_LINK yaml-cpp nlohmann_json::nlohmann_json)

@@ -34,7 +34,7 @@ struct LocalizeArgs {
   std::string policies;
   std::string out;
   std::string trajectory;
-  std::string initial = "ground-truth";
+  std::string initial = "reference";
   int keypoints = features::ExtractorOptions{}.keypoints_per_rig;
   uint32_t downlink_budget = 0;
   bool quiet = false;
@@ -236,7 +236,10 @@ void RegisterLocalizeCommands(CLI::App& app) {
                   "when it has them")
       ->required();
   cmd->add_option("--initial-pose", args->initial,
-                  "ground-truth (the first frame's, when the recording has it) or relocalize (against the whole map)")
+                  "gnss (relocalize around the recording's first /gnss/fix, check every pose against the fixes; the "
+                  "whole map without fixes), reference (track the first frame from the recording's /reference/pose, "
+                  "GNSS/INS; else its ground truth), ground-truth (track it from its ground-truth pose) or "
+                  "relocalize (against the whole map, no GNSS)")
       ->capture_default_str();
   cmd->add_option("--keypoints", args->keypoints, "Keypoints per rig when features are extracted from images, split evenly over its cameras")
       ->check(CLI::PositiveNumber)

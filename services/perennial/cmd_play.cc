@@ -29,7 +29,7 @@ struct PlayArgs {
   double rate = 1.0;
   bool step = false;
   std::string frames = "::";
-  std::string initial = "ground-truth";
+  std::string initial = "reference";
   std::string ranking;
   double sr = 0.0;
   MeshArgs mesh;
@@ -54,12 +54,14 @@ class Player {
         partition_(dds::VehiclePartition(args.vehicle)),
         rig_topic_(p, dds::topics::kRig),
         fix_topic_(dds::Topic<msg::PoseStamped>(p, dds::topics::kFix)),
+        gnss_topic_(dds::Topic<msg::PoseStamped>(p, dds::topics::kGnss)),
         wheel_topic_(dds::Topic<msg::WheelOdometry>(p, dds::topics::kWheelOdometry)),
         features_topic_(p, dds::topics::kFeatures),
         image_topic_(p, dds::topics::kImages),
         vehicle_link_topic_(p, dds::topics::kVehicleLink),
         rig_(p, rig_topic_, partition_),
         fix_(p, fix_topic_, partition_),
+        gnss_(p, gnss_topic_, partition_),
         wheel_(p, wheel_topic_, partition_),
         features_(p, features_topic_, partition_),
         images_(p, image_topic_, partition_),
@@ -96,8 +98,9 @@ class Player {
     msg::RigDescription rig = sortie.rig_message;
     rig.vehicle_id = args_.vehicle;
     rig_.Write(rig);
-    if (args_.initial == "ground-truth" && !sortie.ground_truth.poses.empty()) {
-      if (const auto gt = sortie.GroundTruthAt(sortie.frames.front().stamp_ns)) {
+    if (args_.initial == "reference" || args_.initial == "ground-truth") {
+      const int64_t first = sortie.frames.front().stamp_ns;
+      if (const auto gt = args_.initial == "reference" ? sortie.ReferenceAt(first) : sortie.GroundTruthAt(first)) {
         msg::PoseStamped fix;
         fix.header.stamp_ns = sortie.frames.front().stamp_ns;
         fix.header.frame_id = "map";
@@ -112,11 +115,22 @@ class Player {
     const Clock::time_point t0 = Clock::now();
     const int64_t stamp0 = sortie.frames.front().stamp_ns;
     size_t next_odometry = 0;
+    size_t next_fix = 0;
+    // The GNSS receiver's fixes, as perennial localize feeds them (none for a vehicle without one).
+    const size_t fixes = args_.initial == "relocalize" ? 0 : sortie.gnss.size();
     for (size_t k = 0; k < sortie.frames.size(); ++k) {
       const io::SortieFrame& frame = sortie.frames[k];
       if (!args_.step) {
         link_.CollectUntil(t0 + std::chrono::nanoseconds(static_cast<int64_t>(
                                     static_cast<double>(frame.stamp_ns - stamp0) / args_.rate)));
+      }
+      for (; next_fix < fixes && sortie.gnss[next_fix].stamp_ns <= frame.stamp_ns; ++next_fix) {
+        msg::PoseStamped fix;
+        fix.header.stamp_ns = sortie.gnss[next_fix].stamp_ns;
+        fix.header.frame_id = "map";
+        fix.child_frame_id = std::string(msg::kGnssFrame);
+        fix.pose.position = sortie.gnss[next_fix].position;
+        gnss_.Write(fix);
       }
       while (next_odometry < sortie.odometry.size() && sortie.odometry[next_odometry].start_stamp_ns <= frame.stamp_ns) {
         msg::WheelOdometry m = sortie.odometry[next_odometry++];
@@ -188,12 +202,14 @@ class Player {
   dds::Partitions partition_;
   dds::Topic<msg::RigDescription> rig_topic_;
   dds::Topic<msg::PoseStamped> fix_topic_;
+  dds::Topic<msg::PoseStamped> gnss_topic_;
   dds::Topic<msg::WheelOdometry> wheel_topic_;
   dds::Topic<msg::FeatureFrame> features_topic_;
   dds::Topic<msg::Image> image_topic_;
   dds::Topic<msg::VehicleLink> vehicle_link_topic_;
   dds::Writer<msg::RigDescription> rig_;
   dds::Writer<msg::PoseStamped> fix_;
+  dds::Writer<msg::PoseStamped> gnss_;
   dds::Writer<msg::WheelOdometry> wheel_;
   dds::Writer<msg::FeatureFrame> features_;
   dds::Writer<msg::Image> images_;
@@ -208,8 +224,9 @@ void Run(const PlayArgs& args) {
   if (args.vehicle.empty()) throw InputError("--vehicle must name the vehicle");
   if (!(args.rate > 0.0)) throw InputError("--rate must be > 0");
   if (args.downlink_budget > int64_t{UINT32_MAX}) throw InputError("--downlink-budget must fit 32 bits");
-  if (args.initial != "ground-truth" && args.initial != "relocalize") {
-    throw InputError("--initial-pose must be ground-truth or relocalize");
+  if (args.initial != "reference" && args.initial != "gnss" && args.initial != "ground-truth" &&
+      args.initial != "relocalize") {
+    throw InputError("--initial-pose must be reference, gnss, ground-truth or relocalize");
   }
   const io::Sortie sortie = io::ReadSortie(args.sortie, io::ParseFrameSlice(args.frames));
   const dds::Domain domain(MeshDomainOptions(args.mesh));
@@ -245,7 +262,9 @@ void RegisterPlayCommands(CLI::App& app) {
   cmd->add_option("--rate", args->rate, "Real-time factor of the recording's clock")->capture_default_str();
   cmd->add_flag("--step", args->step, "One frame at a time, each after the previous pose came back (deterministic)");
   cmd->add_option("--frames", args->frames, "START:END[:STEP] slice of the frame indices")->capture_default_str();
-  cmd->add_option("--initial-pose", args->initial, "ground-truth (sent as the vehicle's fix) or relocalize")
+  cmd->add_option("--initial-pose", args->initial, "The vehicle's fix, sent before the first frame: reference (the recording's /reference/pose at "
+                  "the first frame, GNSS/INS; its ground truth without one), ground-truth, gnss (none: the GNSS "
+                  "fixes alone, which every mode but relocalize sends as they come) or relocalize (no fix, no GNSS)")
       ->capture_default_str();
   cmd->add_option("--ranking", args->ranking, "Refuse to play unless the selector ranks with this function");
   cmd->add_option("--sr", args->sr, "Refuse to play unless the selector selects this ratio");

@@ -50,7 +50,7 @@ TEST(TopicTable, NamesAreUniqueAndEveryClassIsAProfile) {
                               topic.name.starts_with("perennial/upload/");
     EXPECT_EQ(topic.per_vehicle, vehicle_side) << topic.name;
   }
-  EXPECT_EQ(names.size(), 21u);
+  EXPECT_EQ(names.size(), 22u);
 }
 
 TEST(TopicTable, EverySpecOfTheHeaderIsInTheTable) {

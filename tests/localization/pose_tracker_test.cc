@@ -237,6 +237,59 @@ TEST_F(TrackerTest, WithoutAFixTheFirstFrameRelocalizesAgainstTheWholeMap) {
   EXPECT_LT((step.result->map_from_body.translation - world_.truth[5].translation).norm(), kPoseTolerance);
 }
 
+// A GNSS fix metres off and no pose: the first frame is relocalized around the fix (the landmarks
+// within the relocalization radius of it, not the whole map).
+TEST_F(TrackerTest, WithAGnssFixTheFirstFrameRelocalizesAroundIt) {
+  PoseTracker tracker(world_.rig, {});
+  const Eigen::Vector3d fix = world_.truth[5].translation + Eigen::Vector3d(1.5, -1.0, 0.0);
+  tracker.AddPositionFix(5 * kFrameNs - 100'000'000, fix);
+  const SelectionRequest request = tracker.Begin(Observe(world_, 5));
+  EXPECT_EQ(request.purpose, RequestPurpose::kRelocalize);
+  ASSERT_TRUE(request.prior_map_from_body.has_value());
+  EXPECT_EQ(request.prior_map_from_body->translation, fix);
+  const Selection answer = Answer(request);
+  EXPECT_LT(answer.landmarks.size(), world_.map->landmarks().size());  // the world spans 160 m
+  const TrackerStep step = tracker.Continue(answer);
+  ASSERT_TRUE(step.result.has_value());
+  EXPECT_TRUE(step.result->localized) << step.result->status;
+  EXPECT_LT((step.result->map_from_body.translation - world_.truth[5].translation).norm(), kPoseTolerance);
+
+  // A fix older than gnss_max_age_s (an outage since) centres nothing: the whole map.
+  PoseTracker stale(world_.rig, {});
+  stale.AddPositionFix(5 * kFrameNs - 2'000'000'000, fix);
+  const SelectionRequest whole = stale.Begin(Observe(world_, 5));
+  EXPECT_EQ(whole.purpose, RequestPurpose::kRelocalize);
+  EXPECT_FALSE(whole.prior_map_from_body.has_value());
+  EXPECT_THROW(stale.AddPositionFix(0, Eigen::Vector3d(std::nan(""), 0.0, 0.0)), InputError);
+}
+
+// A pose that a fresh fix contradicts by more than the gate (5 sigma of the receiver plus the
+// odometry's motion between the stamps) is refused, the tracking solve's and then the
+// relocalization's around the same prior, and
+// its observations are not fed back; with a fix that agrees the next frame localizes.
+TEST_F(TrackerTest, APoseTheGnssFixContradictsIsRefused) {
+  PoseTracker tracker(world_.rig, {});
+  tracker.SetInitialPose(world_.truth[0]);
+  ASSERT_TRUE(tracker.Run(Observe(world_, 0), [&](const SelectionRequest& r) { return Answer(r); }).localized);
+  tracker.AddOdometry(Motion(world_, 1));
+  // 20 m off: a receiver 1.6 m sigma is not, a pose on a sibling facade a street away may be.
+  tracker.AddPositionFix(kFrameNs, world_.truth[1].translation + Eigen::Vector3d(0.0, 20.0, 0.0));
+  const IterationResult refused = tracker.Run(Observe(world_, 1), [&](const SelectionRequest& r) { return Answer(r); });
+  EXPECT_FALSE(refused.localized);
+  EXPECT_EQ(refused.status.rfind("gnss-disagrees", 0), 0u) << refused.status;
+  EXPECT_TRUE(refused.observed.empty());
+  EXPECT_EQ(tracker.lost_in_a_row(), 1u);
+
+  tracker.AddOdometry(Motion(world_, 2));
+  tracker.AddPositionFix(2 * kFrameNs, world_.truth[2].translation + Eigen::Vector3d(2.0, -1.0, 0.0));
+  const SelectionRequest request = tracker.Begin(Observe(world_, 2));
+  EXPECT_TRUE(request.observed.empty());  // nothing of the refused frame is fed back
+  const TrackerStep step = tracker.Continue(Answer(request));
+  ASSERT_TRUE(step.result.has_value());
+  EXPECT_TRUE(step.result->localized) << step.result->status;
+  EXPECT_LT((step.result->map_from_body.translation - world_.truth[2].translation).norm(), kPoseTolerance);
+}
+
 TEST_F(TrackerTest, DeadReckonsWhileLostAndRelocalizesAfterThreeLostFrames) {
   PoseTrackerOptions options;
   options.relocalize_on_failure = false;  // count the lost frames one by one

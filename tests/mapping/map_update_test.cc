@@ -28,6 +28,7 @@
 #include "perennial/map/invariants.h"
 #include "perennial/map/map_store.h"
 #include "perennial/msg/rig_conversion.h"
+#include "perennial/sim/scenario.h"
 #include "perennial/testing/command.h"
 #include "perennial/testing/data.h"
 #include "perennial/testing/suite_set_up.h"
@@ -366,8 +367,9 @@ TEST_F(MapUpdate, AStricterThresholdMakesTheDuskARichSession) {
 
 // Against a daylight map the night localizes (almost) nowhere: one frame of 187, tracked from
 // its dead-reckoned prior. Posed from it by odometry the session drifts away from the map's frame
-// (0.33 m RMS), so it is posed by its reference trajectory (the frame the first session was posed
-// in): its frames are farther from a localized frame than max_dead_reckoned_m.
+// (0.33 m RMS), so it is posed by its reference trajectory (the vehicle's GNSS/INS, decimetres off
+// the frame the first session was posed in): its frames are farther from a localized frame than
+// max_dead_reckoned_m.
 TEST_F(MapUpdate, TheNightOfADaylightMapIsARichSessionPosedByItsReferenceTrajectory) {
   const State& s = *state_;
   ASSERT_EQ(s.lost_night.decision.kind, UpdateKind::kRich);
@@ -376,8 +378,12 @@ TEST_F(MapUpdate, TheNightOfADaylightMapIsARichSessionPosedByItsReferenceTraject
   EXPECT_NE(s.lost_night.decision.reason.find("reference trajectory"), std::string::npos) << s.lost_night.decision.reason;
   EXPECT_GT(s.lost_night.landmarks_added, 0u);
   EXPECT_EQ(s.lost_night.vertices_added, s.night.vertices_added);
-  // The vertices are the reference poses themselves (up to the rounding of a pose round trip).
-  EXPECT_LT(s.lost_night.vertices_rms_gt_m, 1e-9);
+  // The vertices are the reference poses (GNSS/INS), off the truth by the reference's smooth error:
+  // at most 2.45 sigma per axis (sim::ReferenceOptions, three unit-variance sinusoids), so within
+  // 2.45 sqrt(3) position_std_m, and not the truth itself.
+  const double reference_std = sim::ReferenceOptions{}.position_std_m;
+  EXPECT_LE(s.lost_night.vertices_rms_gt_m, 3.0 * std::sqrt(2.0 / 3.0) * std::sqrt(3.0) * reference_std);
+  EXPECT_GT(s.lost_night.vertices_rms_gt_m, 0.01 * reference_std);
   EXPECT_FALSE(s.lost_night.adjustment.ran);
   map::CheckInvariants(s.lost_night_map);
   // A rich session that did localize is posed by its localization.

@@ -37,6 +37,8 @@ struct Sortie {
   std::vector<msg::PoseStamped> poses;
   std::vector<msg::WheelOdometry> odometry;
   std::vector<msg::RigDescription> rig;
+  std::vector<msg::PoseStamped> gnss;
+  std::vector<msg::PoseStamped> reference;
 };
 
 Sortie ReadSortie(const fs::path& path) {
@@ -49,6 +51,8 @@ Sortie ReadSortie(const fs::path& path) {
   s.poses = io::ReadTopic<msg::PoseStamped>(reader, io::topics::kGroundTruthPose);
   s.odometry = io::ReadTopic<msg::WheelOdometry>(reader, io::topics::kWheelOdometry);
   s.rig = io::ReadTopic<msg::RigDescription>(reader, io::topics::kRig);
+  s.gnss = io::ReadTopic<msg::PoseStamped>(reader, io::topics::kGnssFix);
+  s.reference = io::ReadTopic<msg::PoseStamped>(reader, io::topics::kReferencePose);
   return s;
 }
 
@@ -165,7 +169,7 @@ TEST_F(QuickScenario, TheReferenceReaderDecodesASortie) {
   ASSERT_FALSE(doc.is_null());
   const Sortie& ours = sorties_->at(0);
   const size_t total = ours.frames.size() + ours.associations.size() + ours.poses.size() +
-                       ours.odometry.size() + ours.rig.size();
+                       ours.odometry.size() + ours.rig.size() + ours.gnss.size() + ours.reference.size();
   const nlohmann::json& messages = doc["indexed"]["messages"];
   ASSERT_EQ(messages.size(), total);
   size_t frame = 0;
@@ -241,6 +245,57 @@ TEST_F(QuickScenario, LandmarkKeypointsReprojectWithinThePixelNoise) {
   // Through the recorded rig the keypoints are also off by the calibration error: ~0.1 degree a
   // camera axis is ~0.3 px at 190 px focal length, which adds to the noise.
   EXPECT_GT(std::sqrt(recorded_sum2 / static_cast<double>(n)), rms + 0.02);
+}
+
+// Each sortie records the receiver's fixes (at gnss.rate_hz, less its outages) and a reference pose
+// at every ground-truth stamp, off the truth by the reference's smooth error; sim/gnss.h's models
+// are asserted in gnss_test.cc. The other topics do not depend on them.
+TEST_F(QuickScenario, SortiesRecordGnssFixesAndAReferenceTrajectoryOffTheTruth) {
+  const Scenario sc = LoadScenario("quick");
+  size_t fixes = 0, slots = 0;
+  for (const Sortie& s : *sorties_) {
+    ASSERT_FALSE(s.poses.empty());
+    ASSERT_EQ(s.reference.size(), s.poses.size());
+    double max_axis = 0.0, sum2 = 0.0;
+    for (size_t i = 0; i < s.poses.size(); ++i) {
+      ASSERT_EQ(s.reference[i].header.stamp_ns, s.poses[i].header.stamp_ns);
+      const Eigen::Vector3d e = s.reference[i].pose.position - s.poses[i].pose.position;
+      max_axis = std::max(max_axis, e.cwiseAbs().maxCoeff());
+      sum2 += e.squaredNorm();
+    }
+    // Bounded by 2.45 sigma per axis (three unit-variance sinusoids), and not the truth.
+    EXPECT_LE(max_axis, 3.0 * std::sqrt(2.0 / 3.0) * sc.reference.position_std_m + 1e-9);
+    EXPECT_GT(std::sqrt(sum2 / static_cast<double>(s.poses.size())), 0.01);
+    const int64_t start = s.poses.front().header.stamp_ns;
+    const int64_t period = static_cast<int64_t>(std::llround(1e9 / sc.gnss.rate_hz));
+    slots += static_cast<size_t>((s.poses.back().header.stamp_ns - start) / period) + 1;
+    for (const msg::PoseStamped& fix : s.gnss) {
+      EXPECT_EQ(fix.child_frame_id, msg::kGnssFrame);
+      EXPECT_EQ((fix.header.stamp_ns - start) % period, 0) << "a fix off the receiver's clock";
+      ++fixes;
+    }
+  }
+  // Some fixes are missing (outages cover about 12 % of the time) but most come.
+  EXPECT_LT(fixes, slots);
+  EXPECT_GT(fixes, slots / 2);
+
+  Scenario other = sc;
+  other.gnss.outages_per_min = 0.0;
+  other.gnss.bias_std_m = 5.0;
+  other.reference.position_std_m = 0.0;
+  SimulateOptions options;
+  options.show_progress = false;
+  options.sync_files = false;
+  const SimulationSummary summary = Simulate(other, 7, *dir_ / "gnss", options);
+  const Sortie s = ReadSortie(*dir_ / "gnss" / summary.sorties[0].file);
+  const Sortie& a = (*sorties_)[0];
+  EXPECT_TRUE(s.frames == a.frames);
+  EXPECT_TRUE(s.poses == a.poses);
+  EXPECT_TRUE(s.odometry == a.odometry);
+  EXPECT_GE(s.gnss.size(), a.gnss.size());  // no outage now
+  for (size_t i = 0; i < s.poses.size(); ++i) {
+    EXPECT_LT((s.reference[i].pose.position - s.poses[i].pose.position).norm(), 1e-12);
+  }
 }
 
 // The true rig is off the recorded one by the documented calibration error: per camera axis a

@@ -10,8 +10,10 @@
 
 namespace perennial::io {
 
-std::optional<geometry::Rigid3d> Sortie::GroundTruthAt(int64_t stamp_ns) const {
-  const auto& poses = ground_truth.poses;
+namespace {
+
+std::optional<geometry::Rigid3d> PoseAt(const eval::Trajectory& trajectory, int64_t stamp_ns) {
+  const auto& poses = trajectory.poses;
   const auto after = std::lower_bound(
       poses.begin(), poses.end(), stamp_ns,
       [](const eval::StampedPose& p, int64_t s) { return p.stamp_ns < s; });
@@ -21,6 +23,30 @@ std::optional<geometry::Rigid3d> Sortie::GroundTruthAt(int64_t stamp_ns) const {
   const double t = static_cast<double>(stamp_ns - before.stamp_ns) /
                    static_cast<double>(after->stamp_ns - before.stamp_ns);
   return geometry::Interpolate(before.world_from_body, after->world_from_body, t);
+}
+
+// The poses on `topic`, sorted, one per stamp.
+eval::Trajectory ReadTrajectory(McapReader& reader, std::string_view topic) {
+  std::vector<msg::PoseStamped> poses = ReadTopic<msg::PoseStamped>(reader, topic);
+  std::sort(poses.begin(), poses.end(), [](const msg::PoseStamped& a, const msg::PoseStamped& b) {
+    return a.header.stamp_ns < b.header.stamp_ns;
+  });
+  eval::Trajectory out;
+  for (const msg::PoseStamped& p : poses) {
+    if (!out.poses.empty() && out.poses.back().stamp_ns == p.header.stamp_ns) continue;
+    out.poses.push_back({p.header.stamp_ns, geometry::Rigid3d(p.pose.orientation.normalized(), p.pose.position)});
+  }
+  return out;
+}
+
+}  // namespace
+
+std::optional<geometry::Rigid3d> Sortie::GroundTruthAt(int64_t stamp_ns) const {
+  return PoseAt(ground_truth, stamp_ns);
+}
+
+std::optional<geometry::Rigid3d> Sortie::ReferenceAt(int64_t stamp_ns) const {
+  return PoseAt(reference.empty() ? ground_truth : reference, stamp_ns);
 }
 
 namespace {
@@ -55,15 +81,13 @@ Sortie ReadSortie(const std::filesystem::path& path, const FrameSlice& slice, co
   out.rig_message = rigs.front();
   out.rig = msg::RigFromMessage(out.rig_message);
 
-  std::vector<msg::PoseStamped> poses = ReadTopic<msg::PoseStamped>(reader, topics::kGroundTruthPose);
-  std::sort(poses.begin(), poses.end(), [](const msg::PoseStamped& a, const msg::PoseStamped& b) {
-    return a.header.stamp_ns < b.header.stamp_ns;
-  });
-  for (const msg::PoseStamped& p : poses) {
-    if (!out.ground_truth.poses.empty() && out.ground_truth.poses.back().stamp_ns == p.header.stamp_ns) continue;
-    out.ground_truth.poses.push_back(
-        {p.header.stamp_ns, geometry::Rigid3d(p.pose.orientation.normalized(), p.pose.position)});
+  out.ground_truth = ReadTrajectory(reader, topics::kGroundTruthPose);
+  out.reference = ReadTrajectory(reader, topics::kReferencePose);
+  for (const msg::PoseStamped& p : ReadTopic<msg::PoseStamped>(reader, topics::kGnssFix)) {
+    out.gnss.push_back({p.header.stamp_ns, p.pose.position});
   }
+  std::stable_sort(out.gnss.begin(), out.gnss.end(),
+                   [](const GnssFix& a, const GnssFix& b) { return a.stamp_ns < b.stamp_ns; });
   out.odometry = ReadTopic<msg::WheelOdometry>(reader, topics::kWheelOdometry);
 
   std::vector<msg::FeatureFrame> features = ReadTopic<msg::FeatureFrame>(reader, topics::kFeatures);

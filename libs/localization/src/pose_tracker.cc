@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <iomanip>
 #include <limits>
+#include <sstream>
 
 #include "perennial/common/error.h"
 #include "perennial/localization/selection.h"
@@ -22,6 +24,18 @@ bool PoseTrackerOptions::Check(std::string* why) const {
   }
   if (!(rematch_below_inlier_share >= 0.0 && rematch_below_inlier_share <= 1.0)) {
     *why = "rematch_below_inlier_share must be in [0, 1]";
+    return false;
+  }
+  if (!(gnss_sigma_m > 0.0) || !std::isfinite(gnss_sigma_m)) {
+    *why = "gnss_sigma_m must be a positive distance";
+    return false;
+  }
+  if (!(gnss_gate_sigmas >= 0.0) || !std::isfinite(gnss_gate_sigmas)) {
+    *why = "gnss_gate_sigmas must be 0 (off) or a positive number of sigma";
+    return false;
+  }
+  if (!(gnss_max_age_s >= 0.0) || !std::isfinite(gnss_max_age_s)) {
+    *why = "gnss_max_age_s must be a non-negative duration";
     return false;
   }
   if (!(verify_below_inlier_share >= 0.0 && verify_below_inlier_share <= 1.0)) {
@@ -84,6 +98,20 @@ struct CorrespondenceSet {
   }
 };
 
+}  // namespace
+
+// A solve that a check outside the solver refuses (`why` not empty): no pose, no inliers, so no
+// feedback either.
+void PoseTracker::Refuse(const std::string& why, Solved* solved, std::string* status) {
+  if (why.empty()) return;
+  solved->summary.status = PoseStatus::kDegenerate;
+  solved->observed.clear();
+  solved->keypoints.clear();
+  *status = why;
+}
+
+namespace {
+
 bool FinitePose(const geometry::Rigid3d& pose) {
   return pose.translation.allFinite() && pose.rotation.coeffs().allFinite() && pose.rotation.norm() > 0.5;
 }
@@ -100,9 +128,39 @@ PoseTracker::PoseTracker(const geometry::CameraRig& rig, const PoseTrackerOption
 
 void PoseTracker::AddOdometry(const msg::WheelOdometry& increment) {
   odometry_.Add(increment);
-  // Only the motion since the last frame is ever asked for; a day of 50 Hz odometry would
-  // otherwise be kept whole.
-  if (last_ns_) odometry_.DropBefore(*last_ns_);
+  DropOldOdometry();
+}
+
+void PoseTracker::DropOldOdometry() {
+  // Only the motion since the last frame (or the latest fix, when older) is ever asked for; a day
+  // of 50 Hz odometry would otherwise be kept whole.
+  if (!last_ns_) return;
+  odometry_.DropBefore(fix_ ? std::min(*last_ns_, fix_->stamp_ns) : *last_ns_);
+}
+
+void PoseTracker::AddPositionFix(int64_t stamp_ns, const Eigen::Vector3d& position_in_map) {
+  if (!position_in_map.allFinite()) {
+    throw InputError("pose tracker: the GNSS fix at stamp " + std::to_string(stamp_ns) + " ns is not finite");
+  }
+  if (fix_ && stamp_ns < fix_->stamp_ns) return;  // an older fix than the one held says nothing new
+  fix_ = Fix{stamp_ns, position_in_map};
+}
+
+bool PoseTracker::FreshFix(int64_t stamp_ns) const {
+  return fix_ && std::abs(static_cast<double>(stamp_ns - fix_->stamp_ns)) <= options_.gnss_max_age_s * 1e9;
+}
+
+std::string PoseTracker::GnssDisagreement(const geometry::Rigid3d& map_from_body, int64_t stamp_ns) const {
+  if (options_.gnss_gate_sigmas <= 0.0 || !FreshFix(stamp_ns)) return {};
+  const auto moved = odometry_.Motion(std::min(stamp_ns, fix_->stamp_ns), std::max(stamp_ns, fix_->stamp_ns));
+  if (!moved) return {};
+  const double distance = (map_from_body.translation - fix_->position).head<2>().norm();
+  const double gate = options_.gnss_gate_sigmas * options_.gnss_sigma_m + moved->translation.norm();
+  if (distance <= gate) return {};
+  std::ostringstream why;
+  why << std::fixed << std::setprecision(1) << "gnss-disagrees: " << distance << " m from the GNSS fix (gate "
+      << gate << " m)";
+  return why.str();
 }
 
 void PoseTracker::SetInitialPose(const geometry::Rigid3d& map_from_body) {
@@ -116,6 +174,7 @@ void PoseTracker::Reset() {
   constant_velocity_.Reset();
   last_.reset();
   last_ns_.reset();
+  fix_.reset();
   lost_in_a_row_ = 0;
   last_inliers_ = 0;
   began_ = false;
@@ -161,6 +220,10 @@ SelectionRequest PoseTracker::MakeRequest(RequestPurpose purpose) {
   request.request_id = next_request_id_++;
   request.purpose = purpose;
   request.prior_map_from_body = open_->prior;
+  if (!request.prior_map_from_body && open_->search_centre) {
+    // A position to search around; the selector reads no orientation from a relocalization's prior.
+    request.prior_map_from_body = geometry::Rigid3d(Eigen::Quaterniond::Identity(), *open_->search_centre);
+  }
   request.with_reference = options_.compute_reference && purpose == RequestPurpose::kTrack;
   request.sortie_start = !began_;
   began_ = true;
@@ -197,6 +260,8 @@ SelectionRequest PoseTracker::Begin(const msg::FeatureFrame& frame) {
       }
     }
     open.prior = prior;
+  } else if (FreshFix(stamp)) {
+    open.search_centre = fix_->position;
   }
   open.result.stamp_ns = stamp;
   open.result.frame_index = frame.frame_index;
@@ -293,9 +358,10 @@ TrackerStep PoseTracker::Continue(const Selection& answer) {
     } else {
       r.selected = answer.landmarks.size();
       r.r_sel = SelectionRatio(r.selected, r.candidates);
-      const Solved solved = Track(open.frame, *open.prior, answer.landmarks);
+      Solved solved = Track(open.frame, *open.prior, answer.landmarks);
       r.matches = solved.matches;
       r.status = std::string(PoseStatusName(solved.summary.status));
+      if (solved.summary.success()) Refuse(GnssDisagreement(solved.summary.map_from_body, r.stamp_ns), &solved, &r.status);
       if (solved.summary.success()) {
         r.localized = true;
         r.map_from_body = solved.summary.map_from_body;
@@ -341,9 +407,10 @@ TrackerStep PoseTracker::Continue(const Selection& answer) {
   if (!answer.ok()) {
     again.status = answer.status;
   } else {
-    const Solved solved = Relocalize(open.frame, answer.landmarks);
+    Solved solved = Relocalize(open.frame, answer.landmarks);
     again.matches = solved.matches;
     again.status = std::string(PoseStatusName(solved.summary.status));
+    if (solved.summary.success()) Refuse(GnssDisagreement(solved.summary.map_from_body, r.stamp_ns), &solved, &again.status);
     if (solved.summary.success()) {
       again.localized = true;
       again.map_from_body = solved.summary.map_from_body;
@@ -393,7 +460,7 @@ IterationResult PoseTracker::Finish() {
     if (had_prior) last_ = r.map_from_body;
   }
   last_ns_ = r.stamp_ns;
-  odometry_.DropBefore(r.stamp_ns);
+  DropOldOdometry();
   return r;
 }
 

@@ -14,13 +14,25 @@
 namespace perennial::localization {
 
 std::string_view InitialPoseName(InitialPose initial) {
-  return initial == InitialPose::kGroundTruth ? "ground-truth" : "relocalize";
+  switch (initial) {
+    case InitialPose::kGroundTruth:
+      return "ground-truth";
+    case InitialPose::kGnss:
+      return "gnss";
+    case InitialPose::kReference:
+      return "reference";
+    case InitialPose::kRelocalize:
+      break;
+  }
+  return "relocalize";
 }
 
 InitialPose ParseInitialPose(std::string_view name) {
   if (name == "ground-truth") return InitialPose::kGroundTruth;
+  if (name == "gnss") return InitialPose::kGnss;
+  if (name == "reference") return InitialPose::kReference;
   if (name == "relocalize") return InitialPose::kRelocalize;
-  throw InputError("unknown initial pose '" + std::string(name) + "' (expected ground-truth or relocalize)");
+  throw InputError("unknown initial pose '" + std::string(name) + "' (expected gnss, reference, ground-truth or relocalize)");
 }
 
 bool SortieLocalizerOptions::Check(std::string* why) const {
@@ -168,6 +180,7 @@ SortieLocalization LocalizeSortie(VehicleAcrossSorties& vehicle, const io::Sorti
   std::vector<SortieIteration> iterations;
   iterations.reserve(sortie.frames.size());
   size_t next_odometry = 0;
+  size_t next_fix = 0;
   const std::string phase = "localize " + sortie.path.filename().string();
   ReportProgress(options.progress, phase, 0, sortie.frames.size());
   for (size_t k = 0; k < sortie.frames.size(); ++k) {
@@ -178,11 +191,21 @@ SortieLocalization LocalizeSortie(VehicleAcrossSorties& vehicle, const io::Sorti
     if (k == 0 && options.initial == InitialPose::kGroundTruth && it.ground_truth) {
       tracker.SetInitialPose(*it.ground_truth);
     }
+    if (k == 0 && options.initial == InitialPose::kReference) {
+      if (const auto reference = sortie.ReferenceAt(frame.stamp_ns)) tracker.SetInitialPose(*reference);
+    }
     // The odometry up to the frame's time, the increment that spans it included (the tracker
     // interpolates within it), as the pose solver service waits for it.
     while (next_odometry < sortie.odometry.size() &&
            sortie.odometry[next_odometry].start_stamp_ns <= frame.stamp_ns) {
       tracker.AddOdometry(sortie.odometry[next_odometry++]);
+    }
+    // The GNSS fixes up to the frame's time, as the receiver gives them (none for a vehicle that
+    // starts without one).
+    while (options.initial != InitialPose::kRelocalize && next_fix < sortie.gnss.size() &&
+           sortie.gnss[next_fix].stamp_ns <= frame.stamp_ns) {
+      tracker.AddPositionFix(sortie.gnss[next_fix].stamp_ns, sortie.gnss[next_fix].position);
+      ++next_fix;
     }
     it.result = tracker.Run(frame.features, select);
     iterations.push_back(std::move(it));

@@ -130,21 +130,22 @@ std::string SessionName(const std::filesystem::path& sortie, const UpdateOptions
   return options.session_name.empty() ? sortie.stem().string() : options.session_name;
 }
 
-// Whether the sortie's reference trajectory spans every frame (what GroundTruthKeyframes needs).
+// Whether the sortie's reference trajectory spans every frame (what PosedKeyframes needs).
 bool ReferenceSpansFrames(const io::Sortie& sortie) {
   return !sortie.frames.empty() && std::all_of(sortie.frames.begin(), sortie.frames.end(), [&](const io::SortieFrame& f) {
-    return sortie.GroundTruthAt(f.stamp_ns).has_value();
+    return sortie.ReferenceAt(f.stamp_ns).has_value();
   });
 }
 
-// A rich session posed by the sortie's reference trajectory (its ground truth, the frame of the
-// map): the first session, and a sortie that localized nowhere. `result->decision` must be final,
+// A rich session posed by given keyframe poses: the first session by its ground truth (the survey
+// that defines the map's frame), a sortie the localization cannot tie to the map by its reference
+// trajectory (Sortie::ReferenceAt: GNSS/INS, decimetres off). `result->decision` must be final,
 // it is stored with the session.
-map::RichSessionInput BuildFromReference(const io::Sortie& sortie, const std::filesystem::path& path,
-                                         const UpdateOptions& options, UpdateResult* result) {
+map::RichSessionInput BuildFromPoses(const io::Sortie& sortie, const std::filesystem::path& path,
+                                     const UpdateOptions& options, KeyframePoses poses, UpdateResult* result) {
   const auto start = Clock::now();
   const std::string name = SessionName(path, options);
-  const std::vector<Keyframe> keyframes = GroundTruthKeyframes(sortie);
+  const std::vector<Keyframe> keyframes = PosedKeyframes(sortie, poses);
   ReportProgress(options.progress, "build session " + name, 0, 0);
   SessionBuild build = BuildSession(sortie.rig, keyframes, name, options.session);
   if (build.input.landmarks.empty()) {
@@ -170,7 +171,7 @@ PreparedUpdate PrepareFirst(const io::Sortie& sortie, const std::filesystem::pat
   result.decision.threshold_m = options.threshold_m;
   result.decision.min_localized_fraction = options.min_localized_fraction;
   result.decision.reason = "first session: the map has no session yet; posed by the sortie's ground truth";
-  p.commit.change = BuildFromReference(sortie, path, options, &result);
+  p.commit.change = BuildFromPoses(sortie, path, options, KeyframePoses::kGroundTruth, &result);
   return p;
 }
 
@@ -208,16 +209,17 @@ PreparedUpdate PrepareLocalized(const map::Map& map, io::Sortie& sortie, const s
     // Nothing ties the sortie to the map, and odometry from the first frame's prior drifts: the
     // City's 17:30 sortie, lost against the day map, was placed 1.7 m RMS off the true frame by it
     // (0.7 m after the adjustment), and every night sortie that later localized against its
-    // landmarks was 0.7 m off too. Its reference trajectory (GNSS/INS on a vehicle, ground truth
-    // in the simulator) is the frame the first session was posed in, so it is posed by that, the
-    // same way and without an adjustment (there is no map observation to adjust against).
+    // landmarks was 0.7 m off too. Its reference trajectory (the vehicle's GNSS/INS on
+    // /reference/pose, decimetres off the frame the first session was posed in; a dataset's
+    // ground truth without one) poses it instead, without an adjustment (there is no map
+    // observation to adjust against): its landmarks carry the reference's error.
     result.decision.reason += std::isfinite(dead_reckoned_m)
                                   ? "; a frame " + FormatMetres(dead_reckoned_m) +
                                         " from the nearest localized frame (more than " +
                                         FormatMetres(options.max_dead_reckoned_m) +
                                         "): posed by the sortie's reference trajectory"
                                   : "; no frame localized: posed by the sortie's reference trajectory";
-    map::RichSessionInput input = BuildFromReference(sortie, path, options, &result);
+    map::RichSessionInput input = BuildFromPoses(sortie, path, options, KeyframePoses::kReference, &result);
     result.vertices_rms_gt_before_m = result.vertices_rms_gt_m = VerticesRmsGt(sortie, input.vertices);
     p.commit.change = std::move(input);
     return p;
@@ -300,6 +302,10 @@ void CountRichSession(const map::RichSessionInput& rich, UpdateResult* result) {
 
 localization::SortieLocalizerOptions UpdateOptions::OfflineLocalizationOptions() {
   localization::SortieLocalizerOptions o;
+  // Offline, the recording's GNSS/INS trajectory places the first frame within decimetres, where
+  // tracking finds it; a relocalization around a GNSS fix metres off fails at dusk and at night
+  // among repeated structure, and the frames before it succeeds would be lost for the decision.
+  o.initial = localization::InitialPose::kReference;
   o.selector.ranker.function = localization::RankingFunction::kF0;
   o.selector.ranker.selection.selection_ratio = 1.0;
   return o;

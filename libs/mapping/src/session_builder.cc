@@ -291,18 +291,21 @@ SessionBuild BuildSession(const geometry::CameraRig& rig, const std::vector<Keyf
   return build;
 }
 
-std::vector<Keyframe> GroundTruthKeyframes(const io::Sortie& sortie) {
+std::vector<Keyframe> PosedKeyframes(const io::Sortie& sortie, KeyframePoses poses) {
   const std::string where = sortie.path.string() + ": ";
-  if (sortie.ground_truth.empty()) {
-    throw InputError(where + "no ground truth on " + std::string(io::topics::kGroundTruthPose));
+  const bool reference = poses == KeyframePoses::kReference;
+  if (sortie.ground_truth.empty() && (!reference || sortie.reference.empty())) {
+    throw InputError(where + "no ground truth on " + std::string(io::topics::kGroundTruthPose) +
+                     (reference ? " nor reference trajectory on " + std::string(io::topics::kReferencePose) : ""));
   }
   if (!sortie.has_features) throw InputError(where + "the frames have no features (extract them first)");
+  const char* what = reference && !sortie.reference.empty() ? "reference trajectory" : "ground truth";
   std::vector<Keyframe> keyframes;
   for (const io::SortieFrame& frame : sortie.frames) {
-    const auto map_from_body = sortie.GroundTruthAt(frame.stamp_ns);
+    const auto map_from_body = reference ? sortie.ReferenceAt(frame.stamp_ns) : sortie.GroundTruthAt(frame.stamp_ns);
     if (!map_from_body) {
       throw InputError(where + "frame " + std::to_string(frame.index) + " (stamp " + std::to_string(frame.stamp_ns) +
-                       " ns) lies outside the ground truth's time span");
+                       " ns) lies outside the " + what + "'s time span");
     }
     keyframes.push_back({frame.stamp_ns, *map_from_body, frame.features});
   }

@@ -257,6 +257,21 @@ Scenario ParseScenario(std::string_view yaml_text, std::string_view source) {
     s.GetNumber("speed_noise_std", 0.0, 1.0, &o.speed_noise_std);
     s.GetNumber("yaw_rate_noise_std_deg_per_s", 0.0, 100.0, &o.yaw_rate_noise_std_deg_per_s);
   });
+  Section(f, "gnss", nullptr, [&](Fields& s) {
+    GnssOptions& o = sc.gnss;
+    s.GetNumber("rate_hz", 0.01, 100.0, &o.rate_hz);
+    s.GetNumber("bias_std_m", 0.0, 100.0, &o.bias_std_m);
+    s.GetNumber("noise_std_m", 0.0, 100.0, &o.noise_std_m);
+    s.GetNumber("vertical_std_m", 0.0, 100.0, &o.vertical_std_m);
+    s.GetNumber("outages_per_min", 0.0, 60.0, &o.outages_per_min);
+    s.GetNumber("outage_mean_s", 0.0, 3600.0, &o.outage_mean_s);
+  });
+  Section(f, "reference", nullptr, [&](Fields& s) {
+    ReferenceOptions& o = sc.reference;
+    s.GetNumber("position_std_m", 0.0, 100.0, &o.position_std_m);
+    s.GetNumber("heading_std_deg", 0.0, 45.0, &o.heading_std_deg);
+    s.GetNumber("tilt_std_deg", 0.0, 45.0, &o.tilt_std_deg);
+  });
   const YAML::Node* traversals = f.Find("traversals");
   if (traversals == nullptr || !traversals->IsSequence() || traversals->size() == 0) {
     f.Fail("traversals", "must be a non-empty list of {date, time, weather}");

@@ -7,11 +7,13 @@
 #include <cstdio>
 #include <fstream>
 #include <numeric>
+#include <optional>
 
 #include "perennial/common/error.h"
 #include "perennial/common/progress.h"
 #include "perennial/io/recording.h"
 #include "perennial/msg/messages_sim.h"
+#include "perennial/sim/gnss.h"
 #include "perennial/sim/random.h"
 
 namespace perennial::sim {
@@ -43,28 +45,6 @@ geometry::Rigid3d BodyFromCamera(const Mount& m) {
   r.col(1) = r.col(2).cross(r.col(0));                // image y: down
   return geometry::Rigid3d(Eigen::Quaterniond(r).normalized(), m.position);
 }
-
-// ---- smooth random processes --------------------------------------------------------------
-
-// Zero-mean, unit-variance smooth noise: a sum of three sinusoids of random wavelength and phase.
-class SmoothNoise {
- public:
-  SmoothNoise(Rng& rng, double min_wavelength, double max_wavelength) {
-    for (int i = 0; i < 3; ++i) {
-      omega_[i] = 2.0 * kPi / rng.Uniform(min_wavelength, max_wavelength);
-      phase_[i] = rng.Uniform(0.0, 2.0 * kPi);
-    }
-  }
-  double operator()(double x) const {
-    double sum = 0.0;
-    for (int i = 0; i < 3; ++i) sum += std::sin(omega_[i] * x + phase_[i]);
-    return sum * std::sqrt(2.0 / 3.0);
-  }
-
- private:
-  double omega_[3];
-  double phase_[3];
-};
 
 // ---- trajectory ---------------------------------------------------------------------------
 
@@ -358,6 +338,14 @@ class TraversalSimulator {
     const double duration = traj.duration_s();
     const auto frames = static_cast<std::uint64_t>(std::floor(duration * sc_.camera.rate_hz)) + 1;
     std::int64_t next_odo_ns = spec_.start_ns;
+    // GNSS and the reference trajectory draw from streams of their own, so that every other
+    // topic is the same whatever their options.
+    Rng gnss_rng(HashWords({seed_, 0x676e7373ULL}));
+    const GnssModel gnss(sc_.gnss, duration, gnss_rng);
+    const auto gnss_period_ns = static_cast<std::int64_t>(std::llround(1e9 / sc_.gnss.rate_hz));
+    std::int64_t next_gnss_ns = spec_.start_ns;
+    Rng reference_rng(HashWords({seed_, 0x72656665ULL}));
+    const ReferenceModel reference(sc_.reference, reference_rng);
     geometry::Rigid3d previous_odo_pose = traj.Pose(0.0);
     Eigen::Vector2d previous_xy = previous_odo_pose.translation.head<2>();
 
@@ -375,7 +363,19 @@ class TraversalSimulator {
         previous_odo_pose = pose;
         next_odo_ns += odo_period_ns;
       }
-      const geometry::Rigid3d world_from_body = traj.Pose(1e-9 * static_cast<double>(stamp - spec_.start_ns));
+      while (next_gnss_ns <= stamp) {
+        const double t = 1e-9 * static_cast<double>(next_gnss_ns - spec_.start_ns);
+        if (const auto position = gnss.Fix(t, traj.Pose(t).translation, gnss_rng)) {
+          msg::PoseStamped fix;
+          fix.header = {next_gnss_ns, "world"};
+          fix.child_frame_id = std::string(msg::kGnssFrame);
+          fix.pose.position = *position;
+          writer.Write(io::topics::kGnssFix, fix, "stream");
+        }
+        next_gnss_ns += gnss_period_ns;
+      }
+      const double t_frame = 1e-9 * static_cast<double>(stamp - spec_.start_ns);
+      const geometry::Rigid3d world_from_body = traj.Pose(t_frame);
       summary.length_m += (world_from_body.translation.head<2>() - previous_xy).norm();
       previous_xy = world_from_body.translation.head<2>();
 
@@ -385,6 +385,11 @@ class TraversalSimulator {
       gt.pose.position = world_from_body.translation;
       gt.pose.orientation = world_from_body.rotation;
       writer.Write(io::topics::kGroundTruthPose, gt, "stream");
+      const geometry::Rigid3d reference_pose = reference.Pose(t_frame, world_from_body);
+      msg::PoseStamped ref = gt;
+      ref.pose.position = reference_pose.translation;
+      ref.pose.orientation = reference_pose.rotation;
+      writer.Write(io::topics::kReferencePose, ref, "stream");
 
       msg::FeatureFrame frame;
       msg::FeatureAssociations assoc;
@@ -791,6 +796,8 @@ SimulationSummary Simulate(const Scenario& scenario, std::uint64_t seed, const s
                  {"features", io::topics::kFeatures},
                  {"wheel_odometry", io::topics::kWheelOdometry},
                  {"ground_truth_pose", io::topics::kGroundTruthPose},
+                 {"gnss_fix", io::topics::kGnssFix},
+                 {"reference_pose", io::topics::kReferencePose},
                  {"ground_truth_associations", io::topics::kGroundTruthAssociations}};
   m["sorties"] = nlohmann::json::array();
   for (const SortieSummary& s : summary.sorties) {

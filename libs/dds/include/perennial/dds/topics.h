@@ -76,10 +76,15 @@ inline constexpr TopicSpec<msg::Imu> kImu{"perennial/vehicle/imu", kStreamQos, t
 // Camera images (keyed by vehicle and camera). stream: the largest samples of the mesh; a
 // reliable image stream would stall the front-end behind one lost fragment.
 inline constexpr TopicSpec<msg::Image> kImages{"perennial/vehicle/images", kStreamQos, true};
-// The vehicle's position fix before it starts (GNSS; in replay the recording's first ground-truth
-// pose): the first frame is tracked from it. state: latched, so a pose solver that starts or
+// The vehicle's pose fix before it starts (its GNSS/INS solution; `perennial play` sends the
+// recording's /reference/pose at the first frame): the first frame is tracked from it. state: latched, so a pose solver that starts or
 // restarts after it was sent still gets it.
 inline constexpr TopicSpec<msg::PoseStamped> kFix{"perennial/vehicle/fix", kStateQos, true};
+// The vehicle's GNSS receiver: position fixes in the map frame (child_frame_id "gnss", no
+// orientation), as they come. stream: a late fix is worth nothing, the next is a fraction of a
+// second away. The pose solver relocalizes around them while it has no pose and refuses a pose
+// they contradict (localization::PoseTracker::AddPositionFix).
+inline constexpr TopicSpec<msg::PoseStamped> kGnss{"perennial/vehicle/gnss", kStreamQos, true};
 // The rig's calibration, announced once. state: latched, so a service that starts later gets it.
 inline constexpr TopicSpec<msg::RigDescription> kRig{"perennial/vehicle/rig", kStateQos, true};
 // The vehicle's downlink budget for the selector's answers (bytes per second), announced by the
@@ -140,6 +145,7 @@ inline constexpr std::tuple kAllTopicSpecs{kLocalizationRequest,
                                            kImu,
                                            kImages,
                                            kFix,
+                                           kGnss,
                                            kRig,
                                            kVehicleLink,
                                            kUploadChunk,

@@ -26,6 +26,11 @@ inline constexpr std::string_view kImu = "/imu";                        // Imu
 inline constexpr std::string_view kWheelOdometry = "/odometry/wheel";   // WheelOdometry
 inline constexpr std::string_view kFeatures = "/features";              // FeatureFrame
 inline constexpr std::string_view kGroundTruthPose = "/ground_truth/pose";  // PoseStamped, world_from_body
+// PoseStamped: a GNSS position fix in the map frame; child_frame_id msg::kGnssFrame, orientation unused.
+inline constexpr std::string_view kGnssFix = "/gnss/fix";
+// PoseStamped world_from_body: the vehicle's own trajectory estimate (GNSS/INS), by which the map
+// update poses a sortie where the localization cannot; without it the ground truth serves.
+inline constexpr std::string_view kReferencePose = "/reference/pose";
 // FeatureAssociations (messages_sim.h) of simulated sorties: the true landmark of each keypoint.
 inline constexpr std::string_view kGroundTruthAssociations = "/ground_truth/associations";
 // Image topic of one camera of the rig: "/camera/<name>/image".

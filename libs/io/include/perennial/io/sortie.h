@@ -1,7 +1,8 @@
 #pragma once
 // A sortie as the offline algorithms read it: the rig, the frames of a slice (each with its
 // FeatureFrame when the recording carries /features, or with its camera images, grouped by stamp,
-// when it carries only images), the ground truth when there is some, and the wheel odometry.
+// when it carries only images), the ground truth, reference trajectory and GNSS fixes when there
+// are some, and the wheel odometry.
 // `perennial localize`, `map build` and the map update all read recordings through this.
 //
 // Images are held in memory for the selected frames only; features::ExtractSortieFeatures turns
@@ -28,6 +29,12 @@ struct SortieFrame {
   std::vector<uint32_t> image_cameras;
 };
 
+// A GNSS position fix (/gnss/fix), in the map frame.
+struct GnssFix {
+  int64_t stamp_ns = 0;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+};
+
 struct Sortie {
   std::filesystem::path path;
   msg::RigDescription rig_message;
@@ -36,11 +43,18 @@ struct Sortie {
   size_t frame_count = 0;           // all frames of the recording
   bool has_features = false;        // frames came from /features (else from images)
   eval::Trajectory ground_truth;    // /ground_truth/pose (world = map frame), possibly empty
+  // /reference/pose: the vehicle's own trajectory estimate (GNSS/INS), possibly empty.
+  eval::Trajectory reference;
+  std::vector<GnssFix> gnss;        // /gnss/fix, in time order, possibly empty
   std::vector<msg::WheelOdometry> odometry;
 
   // The ground-truth body pose at `stamp_ns`: exact at a sample, interpolated between the two
   // samples around it, nullopt outside the ground truth's span (or without ground truth).
   std::optional<geometry::Rigid3d> GroundTruthAt(int64_t stamp_ns) const;
+  // The pose by which a sortie is placed where nothing ties it to the map: the reference
+  // trajectory's when the recording has one, else the ground truth's (a dataset's ground truth is
+  // itself a GNSS/INS or motion-capture reference), interpolated like GroundTruthAt.
+  std::optional<geometry::Rigid3d> ReferenceAt(int64_t stamp_ns) const;
 };
 
 struct SortieReadOptions {

@@ -16,8 +16,10 @@
 //   }
 //
 // (Run does exactly this with a synchronous selector.) Policy, as LocalizeSortie had it:
-// - Start: with SetInitialPose (the GNSS fix a vehicle leaves its depot with) the first frame is
-//   tracked from that pose; without one it is relocalized against the whole map.
+// - Start: with SetInitialPose (a surveyed start) the first frame is tracked from that pose; with a
+//   fresh GNSS fix (AddPositionFix) it is relocalized around the fix; without either, against the
+//   whole map.
+// - A pose that a fresh GNSS fix contradicts by more than its error explains is refused.
 // - A tracking iteration that fails is retried at once as a relocalization around its prior
 //   (relocalize_on_failure): the prior was wrong, or the selection missed what the frame sees.
 // - One that still fails keeps the dead-reckoned prior, so the next one searches where the
@@ -92,6 +94,19 @@ struct PoseTrackerOptions {
   // one relocalization and changes nothing (the tracking pose keeps more inliers). Needs
   // relocalize_on_failure; 0 turns it off.
   double verify_below_inlier_share = 0.5;
+  // GNSS (AddPositionFix): the receiver's horizontal error per axis, 1 sigma. The simulator's
+  // receiver (sim::GnssOptions) is off by 1.5 m slowly and 0.5 m per fix: 1.6 m together.
+  double gnss_sigma_m = 1.6;
+  // A pose farther from the latest fix than this many sigma, plus the distance the wheel odometry
+  // says the vehicle moved between the fix and the frame, is refused ("gnss-disagrees"): the
+  // distance of a right pose to a fix is Rayleigh-distributed, so 5 sigma (8 m) refuses one with
+  // probability exp(-25 / 2) = 4e-6 per frame, while a pose on a sibling facade or a parallel
+  // street tens of metres off is refused. It catches gross errors only; the 0.5 m that makes a
+  // localization false is the pose solver's to catch. Checked only where the odometry covers
+  // both stamps. 0 turns the check off.
+  double gnss_gate_sigmas = 5.0;
+  // A fix older than this (the receiver is in an outage) neither centres a search nor checks a pose.
+  double gnss_max_age_s = 1.0;
   // Ask for every candidate too and solve the iteration with Omega(f_0, 1.0) on the same prior,
   // for r_obs (doubles the cost and the downlink; evaluation only).
   bool compute_reference = false;
@@ -145,9 +160,14 @@ class PoseTracker {
 
   // Wheel odometry as it arrives (in time order; see OdometryIntegrator::Add for what it refuses).
   void AddOdometry(const msg::WheelOdometry& increment);
-  // The pose of the vehicle before its first frame (a GNSS fix): that frame is tracked from it.
-  // Throws InputError for a non-finite pose.
+  // The pose of the vehicle before its first frame (a surveyed start): that frame is tracked from
+  // it. Throws InputError for a non-finite pose.
   void SetInitialPose(const geometry::Rigid3d& map_from_body);
+  // A GNSS position fix in the map frame, as it arrives. While the tracker has no pose (the start,
+  // after Reset, or after a failed relocalization) and the fix is fresh, an iteration is a
+  // relocalization around it; every solved pose is checked against it (gnss_gate_sigmas). Throws
+  // InputError for a non-finite position.
+  void AddPositionFix(int64_t stamp_ns, const Eigen::Vector3d& position_in_map);
 
   // Starts the iteration of `frame`. Throws InputError when an iteration is already open, the
   // frame's camera indices are outside the rig, or its stamp does not follow the previous frame's.
@@ -177,6 +197,8 @@ class PoseTracker {
   }
 
   bool iteration_open() const { return open_.has_value(); }
+  // Whether a GNSS fix no older than gnss_max_age_s at `stamp_ns` is held.
+  bool HasFreshFix(int64_t stamp_ns) const { return FreshFix(stamp_ns); }
   // The request the open iteration waits for an answer to (0 when none is open).
   uint64_t open_request_id() const { return open_ ? open_->request.request_id : 0; }
   // The stamp of the last frame begun; nullopt before the first (and after Reset).
@@ -197,6 +219,8 @@ class PoseTracker {
   struct Open {
     msg::FeatureFrame frame;
     std::optional<geometry::Rigid3d> prior;
+    // Without a prior, where a relocalization searches (a fresh GNSS fix); else the whole map.
+    std::optional<Eigen::Vector3d> search_centre;
     SelectionRequest request;  // the last one sent
     IterationResult result;    // what is known so far
     bool tracked = false;      // the kTrack attempt was made
@@ -210,6 +234,14 @@ class PoseTracker {
   Solved Track(const msg::FeatureFrame& frame, const geometry::Rigid3d& prior, const LandmarkSet& set) const;
   Solved Relocalize(const msg::FeatureFrame& frame, const LandmarkSet& set) const;
   IterationResult Finish();
+  static void Refuse(const std::string& why, Solved* solved, std::string* status);
+  // Why the latest GNSS fix refuses `map_from_body` at `stamp_ns`; empty when it does not (or
+  // there is no fresh fix, or no odometry between the two stamps).
+  std::string GnssDisagreement(const geometry::Rigid3d& map_from_body, int64_t stamp_ns) const;
+  // A fix no older than gnss_max_age_s at `stamp_ns`.
+  bool FreshFix(int64_t stamp_ns) const;
+  // Drops the odometry before the previous frame and the latest fix (what is still asked for).
+  void DropOldOdometry();
 
   geometry::CameraRig rig_;
   PoseTrackerOptions options_;
@@ -219,6 +251,11 @@ class PoseTracker {
   ConstantVelocityModel constant_velocity_;
   std::optional<geometry::Rigid3d> last_;  // pose of the previous iteration (refined or dead-reckoned)
   std::optional<int64_t> last_ns_;
+  struct Fix {
+    int64_t stamp_ns = 0;
+    Eigen::Vector3d position;
+  };
+  std::optional<Fix> fix_;  // the latest GNSS fix
   uint32_t lost_in_a_row_ = 0;
   size_t last_inliers_ = 0;  // of the last localized tracking solve (0: none since Reset)
   uint64_t next_request_id_ = 1;

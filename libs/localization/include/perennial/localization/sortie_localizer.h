@@ -6,9 +6,13 @@
 // state). The sortie's wheel odometry reaches the tracker before each frame, as it would arrive
 // on the vehicle.
 //
-// Start: the first frame is tracked from its ground-truth pose when the sortie has ground truth
-// and InitialPose::kGroundTruth is asked for (the GNSS fix a vehicle leaves its depot with), else
-// relocalized against the whole map.
+// Start (InitialPose): by default the vehicle's GNSS fixes (/gnss/fix) reach the tracker as they
+// come, so the first frame is relocalized around the first fix and every pose is checked against
+// the fixes (pose_tracker.h); a recording without fixes starts against the whole map.
+// kReference tracks the first frame from the recording's reference trajectory (the vehicle's
+// GNSS/INS solution, decimetres off, which an offline localization has: the map update's start),
+// kGroundTruth from its ground-truth pose (exact: evaluating the loop without its start), and
+// kRelocalize ignores the fixes (a vehicle without GNSS).
 //
 // Metrics (METHOD.md): rms_prior over the localized tracking iterations (a relocalization has no
 // odometry prior to compare with), rms_gt over every localized iteration with ground truth,
@@ -30,18 +34,20 @@
 namespace perennial::localization {
 
 enum class InitialPose : int32_t {
-  kGroundTruth = 0,  // the ground-truth pose of the first frame (relocalize when there is none)
-  kRelocalize = 1,   // relocalize against the whole map
+  kGroundTruth = 0,  // the ground-truth pose of the first frame (relocalize when there is none), and the fixes
+  kRelocalize = 1,   // relocalize against the whole map, no GNSS
+  kGnss = 2,         // relocalize around the first GNSS fix (the whole map without one), and the fixes
+  kReference = 3,    // the reference trajectory's pose of the first frame (Sortie::ReferenceAt), and the fixes
 };
 
-// "ground-truth", "relocalize".
+// "ground-truth", "relocalize", "gnss", "reference".
 std::string_view InitialPoseName(InitialPose initial);
 InitialPose ParseInitialPose(std::string_view name);
 
 struct SortieLocalizerOptions {
   LandmarkSelectorOptions selector;
   PoseTrackerOptions tracker;
-  InitialPose initial = InitialPose::kGroundTruth;
+  InitialPose initial = InitialPose::kReference;
   // One step, "localize <file>", in frames (none when empty).
   ProgressCallback progress;
   // The vehicle's downlink budget in bytes per second (0: none), sent with every request.

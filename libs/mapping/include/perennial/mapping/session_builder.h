@@ -73,10 +73,18 @@ struct SessionBuild {
 SessionBuild BuildSession(const geometry::CameraRig& rig, const std::vector<Keyframe>& keyframes,
                           const std::string& name, const SessionBuilderOptions& options = {});
 
+// Which trajectory of a sortie poses its keyframes.
+enum class KeyframePoses {
+  kGroundTruth,  // Sortie::GroundTruthAt (world frame = map frame)
+  kReference,    // Sortie::ReferenceAt: the vehicle's GNSS/INS trajectory, else the ground truth
+};
+
 // The keyframes of a sortie (io::ReadSortie, with features: features::ExtractSortieFeatures) with
-// their ground-truth map_from_body (world frame = map frame; Sortie::GroundTruthAt). Throws
-// InputError naming the file when the sortie has no ground truth, a frame has no features, or a
-// frame lies outside the ground truth's time span.
-std::vector<Keyframe> GroundTruthKeyframes(const io::Sortie& sortie);
+// their map_from_body from `poses`. Throws InputError naming the file when the sortie has no such
+// trajectory, a frame has no features, or a frame lies outside the trajectory's time span.
+std::vector<Keyframe> PosedKeyframes(const io::Sortie& sortie, KeyframePoses poses);
+inline std::vector<Keyframe> GroundTruthKeyframes(const io::Sortie& sortie) {
+  return PosedKeyframes(sortie, KeyframePoses::kGroundTruth);
+}
 
 }  // namespace perennial::mapping

@@ -57,6 +57,9 @@ struct PoseStamped {
   friend bool operator==(const PoseStamped&, const PoseStamped&) = default;
 };
 
+// The child_frame_id of a PoseStamped that is a GNSS position fix: a position, no orientation.
+inline constexpr std::string_view kGnssFrame = "gnss";
+
 // ---- sensors.idl --------------------------------------------------------------------------
 
 // Known pixel encodings and their bytes per pixel; 0 for an unknown encoding.

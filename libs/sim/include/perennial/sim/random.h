@@ -85,4 +85,25 @@ class Rng {
   bool has_spare_ = false;
 };
 
+// Zero-mean, unit-variance smooth noise: a sum of three sinusoids of random wavelength and phase
+// (the variance is 1 averaged over time or over the phases).
+class SmoothNoise {
+ public:
+  SmoothNoise(Rng& rng, double min_wavelength, double max_wavelength) {
+    for (int i = 0; i < 3; ++i) {
+      omega_[i] = 2.0 * 3.14159265358979323846 / rng.Uniform(min_wavelength, max_wavelength);
+      phase_[i] = rng.Uniform(0.0, 2.0 * 3.14159265358979323846);
+    }
+  }
+  double operator()(double x) const {
+    double sum = 0.0;
+    for (int i = 0; i < 3; ++i) sum += std::sin(omega_[i] * x + phase_[i]);
+    return sum * std::sqrt(2.0 / 3.0);
+  }
+
+ private:
+  double omega_[3];
+  double phase_[3];
+};
+
 }  // namespace perennial::sim

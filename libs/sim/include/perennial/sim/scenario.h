@@ -151,6 +151,31 @@ struct OdometryOptions {
   double yaw_rate_noise_std_deg_per_s = 0.3;
 };
 
+// The vehicle's GNSS receiver (/gnss/fix, the position a vehicle starts from and checks its
+// localization against): per horizontal axis a slowly varying error (multipath, atmosphere and
+// satellite geometry, correlated over tens of seconds) plus white noise per fix, and outages
+// (under trees, tall facades, in a garage) during which no fix comes. The defaults are a
+// consumer receiver in a street: about 1.6 m per axis, 2.2 m horizontally (a single-frequency
+// receiver's 2-5 m CEP in a city is this order), with one outage a minute lasting 8 s on average.
+struct GnssOptions {
+  double rate_hz = 5.0;
+  double bias_std_m = 1.5;         // per horizontal axis, wavelengths of 20-200 s
+  double noise_std_m = 0.5;        // per fix and horizontal axis
+  double vertical_std_m = 3.0;     // height, slowly varying like the bias
+  double outages_per_min = 1.0;    // mean rate of outages (a Poisson process over the traversal)
+  double outage_mean_s = 8.0;      // mean length (exponential)
+};
+
+// The reference trajectory a vehicle records (/reference/pose, world_from_body at every frame):
+// a GNSS/INS solution, smooth and off by decimetres (an INS aided by differential GNSS without
+// RTK), which the map update poses a sortie by where the localization cannot tie it to the map.
+// The ground truth (/ground_truth/pose) is the simulator's exact pose, for evaluation only.
+struct ReferenceOptions {
+  double position_std_m = 0.1;   // per axis, wavelengths of 30-300 s
+  double heading_std_deg = 0.1;  // yaw error, same wavelengths
+  double tilt_std_deg = 0.05;    // roll and pitch errors
+};
+
 struct TraversalSpec {
   std::string date;  // YYYY-MM-DD
   std::string time;  // HH:MM local solar time
@@ -166,6 +191,8 @@ struct Scenario {
   VehicleOptions vehicle;
   CameraOptions camera;
   OdometryOptions odometry;
+  GnssOptions gnss;
+  ReferenceOptions reference;
   std::vector<TraversalSpec> traversals;  // chronological
 };
 

@@ -6,7 +6,11 @@
 //   /rig                        RigDescription (latched, at the first stamp)
 //   /features                   FeatureFrame, one per rig instant (all four cameras)
 //   /odometry/wheel             WheelOdometry, at odometry.rate_hz, with scale, yaw drift, noise
-//   /ground_truth/pose          PoseStamped world_from_body at every frame stamp
+//   /gnss/fix                   PoseStamped: a GNSS position fix at gnss.rate_hz, metres off
+//                               and with outages (GnssOptions); child frame "gnss", no orientation
+//   /reference/pose             PoseStamped world_from_body at every frame stamp, of GNSS/INS
+//                               quality (ReferenceOptions): the vehicle's own trajectory estimate
+//   /ground_truth/pose          PoseStamped world_from_body at every frame stamp, exact
 //   /ground_truth/associations  FeatureAssociations: the landmark of every keypoint (-1 clutter)
 //
 // Output folder: sortie_NN_<date>T<hh-mm>.mcap per traversal (chronological), world.json (route,
