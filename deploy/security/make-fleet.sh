@@ -182,7 +182,7 @@ grant_rules() {  # ID
     *)  # a vehicle
       local sensors=(perennial/vehicle/features perennial/vehicle/odometry perennial/vehicle/wheel_odometry
                      perennial/vehicle/imu perennial/vehicle/images perennial/vehicle/rig perennial/vehicle/fix
-                     perennial/vehicle/link)
+                     perennial/vehicle/gnss perennial/vehicle/link)
       rule publish "vehicle/$1" perennial/localization/request perennial/localization/pose perennial/upload/chunk \
         "${sensors[@]}"
       rule subscribe "vehicle/$1" perennial/localization/selection perennial/localization/pose \

@@ -47,7 +47,7 @@ struct ReplayArgs {
 // of a recording (estimates, selections, statuses, the map) is what a running mesh produces itself.
 const std::set<std::string_view>& SensorTopics() {
   static const std::set<std::string_view> topics = {dds::topics::kRig.name,           dds::topics::kFix.name,
-                                                    dds::topics::kVehicleLink.name,   dds::topics::kWheelOdometry.name,
+                                                    dds::topics::kGnss.name,          dds::topics::kVehicleLink.name,   dds::topics::kWheelOdometry.name,
                                                     dds::topics::kImu.name,           dds::topics::kImages.name,
                                                     dds::topics::kFeatures.name};
   return topics;

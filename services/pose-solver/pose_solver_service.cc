@@ -35,6 +35,7 @@ struct PoseSolverService::Io {
       : partition(dds::VehiclePartition(vehicle)),
         rig_topic(p, dds::topics::kRig),
         fix_topic(dds::Topic<msg::PoseStamped>(p, dds::topics::kFix)),
+        gnss_topic(dds::Topic<msg::PoseStamped>(p, dds::topics::kGnss)),
         odometry_topic(dds::Topic<msg::WheelOdometry>(p, dds::topics::kOdometry)),
         features_topic(p, dds::topics::kFeatures),
         selection_topic(p, dds::topics::kLandmarkSelection),
@@ -43,6 +44,7 @@ struct PoseSolverService::Io {
         link_topic(p, dds::topics::kVehicleLink),
         rig(p, rig_topic, partition, dds::KeepLast(rig_topic.qos(), dds::kAnswerReaderDepth)),
         fix(p, fix_topic, partition, dds::KeepLast(fix_topic.qos(), dds::kAnswerReaderDepth)),
+        gnss(p, gnss_topic, partition),
         odometry(p, odometry_topic, partition),
         features(p, features_topic, partition),
         selection(p, selection_topic, partition, dds::KeepLast(selection_topic.qos(), dds::kAnswerReaderDepth)),
@@ -52,6 +54,7 @@ struct PoseSolverService::Io {
   dds::Partitions partition;
   dds::Topic<msg::RigDescription> rig_topic;
   dds::Topic<msg::PoseStamped> fix_topic;
+  dds::Topic<msg::PoseStamped> gnss_topic;
   dds::Topic<msg::WheelOdometry> odometry_topic;
   dds::Topic<msg::FeatureFrame> features_topic;
   dds::Topic<msg::LandmarkSelection> selection_topic;
@@ -60,6 +63,7 @@ struct PoseSolverService::Io {
   dds::Topic<msg::VehicleLink> link_topic;
   dds::Reader<msg::RigDescription> rig;
   dds::Reader<msg::PoseStamped> fix;
+  dds::Reader<msg::PoseStamped> gnss;
   dds::Reader<msg::WheelOdometry> odometry;
   dds::Reader<msg::FeatureFrame> features;
   dds::Reader<msg::LandmarkSelection> selection;
@@ -95,6 +99,7 @@ void PoseSolverService::OnConfigure(YamlFields& f) {
   io_ = std::make_unique<Io>(participant(), options_.vehicle);
   Watch(io_->rig);
   Watch(io_->fix);
+  Watch(io_->gnss);
   Watch(io_->odometry);
   Watch(io_->features);
   Watch(io_->selection);
@@ -139,6 +144,7 @@ nlohmann::json PoseSolverService::Detail() const {
           {"fixes", fixes_},
           {"begun_without_odometry", begun_without_odometry_},
           {"begun_without_fix", begun_without_fix_},
+          {"gnss_fixes", gnss_fixes_},
           {"odometry_gaps", odometry_gaps_},
           {"has_rig", rig_.has_value()},
           // What discovery matched: a request written before a selector's reader matched waits
@@ -159,6 +165,8 @@ void PoseSolverService::OnRig(const msg::RigDescription& rig) {
   rig_ = rig;
   for (const msg::WheelOdometry& m : pending_odometry_) tracker_->AddOdometry(m);
   pending_odometry_.clear();
+  if (pending_gnss_) tracker_->AddPositionFix(pending_gnss_->header.stamp_ns, pending_gnss_->pose.position);
+  pending_gnss_.reset();
 }
 
 void PoseSolverService::Send(localization::SelectionRequest request) {
@@ -250,7 +258,8 @@ void PoseSolverService::TryBegin() {
     // service, the frame does not: begun without it, the prior was the last pose). A vehicle
     // without odometry waits input_wait_ms once (Tick), and then no more while it stays silent.
     const bool odometry_fits = odometry_silent_ || (odometry_end_ns_ && *odometry_end_ns_ >= frame.header.stamp_ns);
-    const bool ready = began_any_ ? odometry_fits : fix_fits;
+    // Without a fix, a fresh GNSS fix starts the sortie too (a relocalization around it).
+    const bool ready = began_any_ ? odometry_fits : fix_fits || tracker_->HasFreshFix(frame.header.stamp_ns);
     if (!ready && !head_wait_over_) return;  // wait for the odometry or the fix (Tick decides)
     if (!ready) {
       if (began_any_) {
@@ -295,6 +304,21 @@ size_t PoseSolverService::OnSpin() {
     // the stamp of the previous play's), so it is published at once.
     ++fixes_;
     RequestStatus();
+  });
+  n += TakeEach(io_->gnss, "gnss fix", [&](const msg::PoseStamped& fix) {
+    msg::Validate(fix);
+    if (fix.child_frame_id != msg::kGnssFrame) {
+      throw InputError("a GNSS fix with child frame '" + fix.child_frame_id + "' (expected '" +
+                       std::string(msg::kGnssFrame) + "': a position, no orientation)");
+    }
+    ++gnss_fixes_;
+    // Well before the last frame: a fix of another sortie (a replay without a fix), as odometry.
+    RestartIfEarlier(fix.header.stamp_ns + 1'000'000'000);
+    if (tracker_) {
+      tracker_->AddPositionFix(fix.header.stamp_ns, fix.pose.position);
+    } else {
+      pending_gnss_ = fix;  // before the rig came: the latest is what counts
+    }
   });
   n += TakeEach(io_->odometry, "odometry", [&](const msg::WheelOdometry& m) {
     if (m.vehicle_id != options_.vehicle) throw InputError("odometry of vehicle '" + m.vehicle_id + "'");

@@ -3,14 +3,14 @@
 // topics, all in its partition vehicle/<id>.
 //
 //   in   rig (latched), the vehicle's link (latched: its downlink budget, which overrides the
-//        downlink_budget option), fix (the GNSS fix before the first frame), odometry increments,
-//        feature frames, landmark selections (the downlink)
+//        downlink_budget option), fix (the pose before the first frame), GNSS fixes (positions),
+//        odometry increments, feature frames, landmark selections (the downlink)
 //   out  localization requests (the uplink, with the feedback O_{k-1}), pose estimates
 //
 // A frame is begun once the odometry covers its stamp (the prior needs the motion up to it), or
 // once it waited input_wait_ms for it in Tick (the odometry stopped or lags, or the vehicle has
 // none: then the next frames do not wait until odometry reports again). A sortie's first frame
-// needs the fix instead. Frames are taken in order; when more than
+// needs the fix instead, or a fresh GNSS fix (then it is relocalized around it). Frames are taken in order; when more than
 // max_queued_frames wait, the oldest are dropped (counted), since a late pose is worth less than
 // a current one. An open request that got no selection within selection_timeout_ms (Tick) is
 // solved against the landmarks the cache holds for its last selection (a selector that died or
@@ -82,6 +82,7 @@ class PoseSolverService : public service::Node {
   std::optional<msg::RigDescription> rig_;
   std::optional<geometry::Rigid3d> fix_;
   std::deque<msg::WheelOdometry> pending_odometry_;  // before the rig came
+  std::optional<msg::PoseStamped> pending_gnss_;     // the latest GNSS fix before the rig came
   std::optional<int64_t> odometry_end_ns_;
   std::deque<msg::FeatureFrame> frames_;
   bool began_any_ = false;
@@ -97,6 +98,7 @@ class PoseSolverService : public service::Node {
   uint64_t sorties_ = 0;
   uint64_t begun_without_odometry_ = 0;
   uint64_t begun_without_fix_ = 0;
+  uint64_t gnss_fixes_ = 0;  // GNSS fixes taken
   // Odometry increments that began after the previous one ended: motion the prior lacks (an
   // increment lost on the way; the integrator bridges the gap as standing still).
   uint64_t odometry_gaps_ = 0;

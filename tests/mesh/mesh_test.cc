@@ -95,9 +95,9 @@ class Mesh : public ::testing::Test {
     for (const nlohmann::json& s : status.at("services")) details[s.at("name").get<std::string>()] = s.at("detail");
     return details;
   }
-  nlohmann::json Localize(const fs::path& sortie) {
+  nlohmann::json Localize(const fs::path& sortie, const std::string& more = "") {
     return Json(RunCommand(Bin() + " localize --map " + ShellQuote((run_ / "map.db").string()) + " --sortie " +
-                           ShellQuote(sortie.string()) + " --ranking frank --sr 0.2 --quiet"),
+                           ShellQuote(sortie.string()) + " --ranking frank --sr 0.2 --quiet " + more),
                 "localize");
   }
 
@@ -151,6 +151,29 @@ TEST_F(Mesh, OnlineStepEqualsOffline) {
   EXPECT_LE(online["downlink_selections"].get<int>(), offline["iterations"].get<int>());
   EXPECT_GT(online["downlink_selections"].get<int>(), 0);
   EXPECT_GT(online["latency_ms"]["p50"].get<double>(), 0.0);
+}
+
+// A vehicle that starts from its GNSS receiver alone (no pose fix): the pose solver takes the
+// fixes as they come, relocalizes the first frame around the latest, and checks every pose
+// against them, as perennial localize --initial-pose gnss does offline, bit for bit.
+TEST_F(Mesh, AVehicleStartingFromGnssAloneLocalizesAsOffline) {
+  StartMesh();
+  const fs::path sortie = Sortie("sortie_01");
+  const nlohmann::json online = Json(Play(sortie, "--step --initial-pose gnss"), "play");
+  const nlohmann::json offline = Localize(sortie, "--initial-pose gnss");
+  EXPECT_EQ(online["estimates"], offline["iterations"]);
+  EXPECT_EQ(online["localized"], offline["localized"]);
+  EXPECT_EQ(online["relocalizations"], offline["relocalizations"]);
+  EXPECT_GE(offline["relocalizations"].get<int>(), 1);  // the first frame, around the fix
+  EXPECT_EQ(online["rms_gt_m"].get<double>(), offline["rms_gt_m"].get<double>());
+  EXPECT_EQ(offline["false_localized"], 0);
+  nlohmann::json solver;
+  for (int attempt = 0; attempt < 10; ++attempt) {  // statuses every 0.2 s: the newest may lag
+    solver = Details().value("pose-solver-car-1", nlohmann::json::object());
+    if (solver.value("iterations", 0) == offline["iterations"]) break;
+  }
+  EXPECT_GT(solver.value("gnss_fixes", 0), 0);
+  EXPECT_EQ(solver.value("fixes", -1), 0);  // no pose fix was sent
 }
 
 // A sortie played again sends a fix of the same stamp as the play before, which the pose solver's

@@ -159,6 +159,7 @@ TEST_F(Replay, ReplayedSensorsGiveTheRecordedPoseEstimates) {
   EXPECT_EQ(recorded["topics"]["perennial/vehicle/features"].get<uint64_t>(), frames);
   EXPECT_EQ(recorded["topics"]["perennial/localization/pose"].get<uint64_t>(), frames);
   EXPECT_EQ(recorded["topics"]["perennial/vehicle/fix"].get<uint64_t>(), 1u);
+  EXPECT_GT(recorded["topics"]["perennial/vehicle/gnss"].get<uint64_t>(), 0u);  // the receiver's fixes
   EXPECT_EQ(recorded["topics"]["perennial/vehicle/rig"].get<uint64_t>(), 1u);
 
   // The file is complete and indexed, and our reader counts what the recorder wrote.
@@ -183,7 +184,8 @@ TEST_F(Replay, ReplayedSensorsGiveTheRecordedPoseEstimates) {
   EXPECT_EQ(replayed["estimates"].get<uint64_t>(), frames);
   EXPECT_EQ(replayed["frames"].get<uint64_t>(), frames);
   const nlohmann::json& published = replayed["published"];
-  EXPECT_EQ(published.size(), 4u) << published.dump();  // rig, fix, wheel odometry, features
+  EXPECT_EQ(published.size(), 5u) << published.dump();  // rig, fix, GNSS fixes, wheel odometry, features
+  EXPECT_EQ(published["vehicle/car-1/perennial/vehicle/gnss"], recorded["topics"]["perennial/vehicle/gnss"]);
   EXPECT_EQ(published["vehicle/car-1/perennial/vehicle/features"].get<uint64_t>(), frames);
   EXPECT_EQ(published["vehicle/car-1/perennial/vehicle/wheel_odometry"],
             recorded["topics"]["perennial/vehicle/wheel_odometry"]);
