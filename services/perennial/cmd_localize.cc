@@ -87,23 +87,6 @@ std::vector<Policy> ParsePolicies(const std::string& text) {
   return out;
 }
 
-// r_obs with the f_0 run as the reference: per frame, the policy's |O_k| over f_0's where f_0
-// observed any, averaged. (--reference solves f_0 again on each iteration's own prior instead;
-// the two priors differ by the two runs' pose differences, millimetres.)
-std::optional<double> ObservationRatioAgainst(const localization::SortieLocalization& run,
-                                              const localization::SortieLocalization& reference) {
-  double sum = 0.0;
-  size_t n = 0;
-  for (size_t i = 0; i < run.iterations.size() && i < reference.iterations.size(); ++i) {
-    if (const auto r = localization::ObservationRatio(run.iterations[i].result.inliers,
-                                                      reference.iterations[i].result.inliers)) {
-      sum += *r;
-      ++n;
-    }
-  }
-  return n == 0 ? std::nullopt : std::optional<double>(sum / static_cast<double>(n));
-}
-
 void Run(const LocalizeArgs& args) {
   const std::vector<Policy> policies = args.policies.empty() ? std::vector<Policy>() : ParsePolicies(args.policies);
   if (!policies.empty() && (args.reference || !args.out.empty() || !args.trajectory.empty())) {
@@ -150,7 +133,7 @@ void Run(const LocalizeArgs& args) {
     for (auto p = policies.begin(); p != policies.end(); ++p) {
       const localization::SortieLocalization run = p == reference ? *f0 : localize(*p);
       nlohmann::json j = LocalizationJson(run);
-      const auto ratio = f0 ? ObservationRatioAgainst(run, *f0) : std::nullopt;
+      const auto ratio = f0 ? localization::ObservationRatioAgainst(run, *f0) : std::nullopt;
       j["r_obs_vs_f0"] = ratio ? nlohmann::json(*ratio) : nlohmann::json();
       out[p->name] = j;
     }

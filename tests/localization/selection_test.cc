@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "perennial/common/error.h"
+#include "perennial/localization/sortie_localizer.h"
 
 namespace perennial::localization {
 namespace {
@@ -88,6 +89,23 @@ TEST(SelectionTest, Ratios) {
   EXPECT_FALSE(ObservationRatio(0, 0).has_value());
   // A selection can observe more than the reference (fewer outliers compete in matching).
   EXPECT_DOUBLE_EQ(*ObservationRatio(5, 4), 1.25);
+}
+
+// r_obs of a run against another over the same frames: the mean of the per-frame ratios where
+// the reference observed anything (frame 1 counts for neither), not the ratio of the sums.
+TEST(SelectionTest, ObservationRatioAgainstAReferenceRunIsTheMeanOverItsFrames) {
+  const auto run_of = [](std::vector<size_t> inliers) {
+    SortieLocalization run;
+    for (size_t n : inliers) {
+      SortieIteration it;
+      it.result.inliers = n;
+      run.iterations.push_back(it);
+    }
+    return run;
+  };
+  EXPECT_DOUBLE_EQ(*ObservationRatioAgainst(run_of({5, 2, 30}), run_of({10, 0, 40})), (0.5 + 0.75) / 2.0);
+  EXPECT_FALSE(ObservationRatioAgainst(run_of({5, 2}), run_of({0, 0})).has_value());
+  EXPECT_FALSE(ObservationRatioAgainst(run_of({}), run_of({})).has_value());
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 
 #include "perennial/common/error.h"
 #include "perennial/common/progress.h"
+#include "perennial/localization/selection.h"
 #include "perennial/msg/rig_conversion.h"
 
 namespace perennial::localization {
@@ -55,6 +56,18 @@ double Rms(double sum_sq, size_t n) {
 }
 
 }  // namespace
+
+std::optional<double> ObservationRatioAgainst(const SortieLocalization& run, const SortieLocalization& reference) {
+  double sum = 0.0;
+  size_t n = 0;
+  for (size_t i = 0; i < run.iterations.size() && i < reference.iterations.size(); ++i) {
+    if (const auto r = ObservationRatio(run.iterations[i].result.inliers, reference.iterations[i].result.inliers)) {
+      sum += *r;
+      ++n;
+    }
+  }
+  return n == 0 ? std::nullopt : std::optional<double>(sum / static_cast<double>(n));
+}
 
 SortieLocalization SummarizeIterations(std::vector<SortieIteration> iterations) {
   SortieLocalization out;

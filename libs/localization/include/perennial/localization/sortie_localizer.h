@@ -95,6 +95,13 @@ struct SortieLocalization {
 // they were run: LocalizeSortie in one process, `perennial play` through the mesh.
 SortieLocalization SummarizeIterations(std::vector<SortieIteration> iterations);
 
+// r_obs of `run` with another run over the same frames as the reference (Omega(f_0, 1.0) on the
+// same map): per frame, run's |O_k| over the reference's where the reference observed any
+// (ObservationRatio), averaged; nullopt when it observed nothing anywhere. (compute_reference
+// solves f_0 again on each iteration's own prior instead; the two priors differ by the two runs'
+// pose differences, millimetres.)
+std::optional<double> ObservationRatioAgainst(const SortieLocalization& run, const SortieLocalization& reference);
+
 // Throws InputError naming both layouts when the map's rich sessions recorded their rig layout
 // (session condition msg::kRigCondition) and none of them has the sortie's (msg::RigLayout).
 void CheckSortieRig(const map::Map& map, const io::Sortie& sortie);
