@@ -68,7 +68,10 @@ struct SortieIteration {
 struct SortieLocalization {
   std::vector<SortieIteration> iterations;
   size_t localized = 0;
-  size_t relocalizations = 0;  // relocalization attempts
+  // Iterations whose result is a relocalization's: one without a prior (the start, or every frame
+  // of a tracker that never had a pose), or a retry that replaced the tracking solve. A retry that
+  // failed after a failed tracking attempt leaves the tracking result, and is not counted.
+  size_t relocalizations = 0;
   size_t verified = 0;         // weak tracking solves checked by a relocalization (PoseTrackerOptions)
   // Frames reported localized more than kFalseLocalizationM (pose_solver.h) from the ground truth (none without
   // it): a confident wrong answer, which must not happen.
