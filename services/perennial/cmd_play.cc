@@ -100,13 +100,13 @@ class Player {
     rig_.Write(rig);
     if (args_.initial == "reference" || args_.initial == "ground-truth") {
       const int64_t first = sortie.frames.front().stamp_ns;
-      if (const auto gt = args_.initial == "reference" ? sortie.ReferenceAt(first) : sortie.GroundTruthAt(first)) {
+      if (const auto start = args_.initial == "reference" ? sortie.ReferenceAt(first) : sortie.GroundTruthAt(first)) {
         msg::PoseStamped fix;
         fix.header.stamp_ns = sortie.frames.front().stamp_ns;
         fix.header.frame_id = "map";
         fix.child_frame_id = "body";
-        fix.pose.position = gt->translation;
-        fix.pose.orientation = gt->rotation;
+        fix.pose.position = start->translation;
+        fix.pose.orientation = start->rotation;
         const std::uint64_t fixes_before = link_.FixesTaken();
         fix_.Write(fix);
         link_.WaitForFix(fix.header.stamp_ns, fixes_before);
