@@ -37,7 +37,7 @@ enum class InitialPose : int32_t {
   kGroundTruth = 0,  // the ground-truth pose of the first frame (relocalize when there is none), and the fixes
   kRelocalize = 1,   // relocalize against the whole map, no GNSS
   kGnss = 2,         // relocalize around the first GNSS fix (the whole map without one), and the fixes
-  kReference = 3,    // the reference trajectory's pose of the first frame (Sortie::ReferenceAt), and the fixes
+  kReference = 3,    // Sortie::ReferenceAt the first frame (as kGnss when there is none), and the fixes
 };
 
 // "ground-truth", "relocalize", "gnss", "reference".
