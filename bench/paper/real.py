@@ -12,21 +12,12 @@ Usage: bench/paper/real.py [--data ../shared/data] [--work build/paper/real] [--
 import argparse
 import json
 import os
-import subprocess
-import sys
-import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-BIN = os.environ.get("PERENNIAL_BIN", os.path.join(ROOT, "build", "bin", "perennial"))
+from perennial_cli import ROOT, perennial as _perennial
 
 
 def perennial(args, what):
-    t0 = time.time()
-    p = subprocess.run([BIN] + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    print(f"real: {what}: {time.time() - t0:.1f} s", file=sys.stderr, flush=True)
-    if p.returncode != 0:
-        raise SystemExit(f"real: perennial {' '.join(args)} failed:\n{p.stderr[-2000:]}")
-    return json.loads(p.stdout) if p.stdout.strip() else None
+    return _perennial(args, what, "real")
 
 
 def main():
