@@ -10,9 +10,9 @@
 // A frame is begun once the odometry covers its stamp (the prior needs the motion up to it), or
 // once it waited input_wait_ms for it in Tick (the odometry stopped or lags, or the vehicle has
 // none: then the next frames do not wait until odometry reports again). A sortie's first frame
-// needs the fix instead, or a fresh GNSS fix (then it is relocalized around it). Frames are taken in order; when more than
-// max_queued_frames wait, the oldest are dropped (counted), since a late pose is worth less than
-// a current one. An open request that got no selection within selection_timeout_ms (Tick) is
+// needs the fix instead, or a fresh GNSS fix (then it is relocalized around it). Frames are taken
+// in order; when more than max_queued_frames wait, the oldest are dropped (counted), since a late
+// pose is worth less than a current one. An open request that got no selection within selection_timeout_ms (Tick) is
 // solved against the landmarks the cache holds for its last selection (a selector that died or
 // a link that dropped does not leave the vehicle lost while it holds landmarks of where it is);
 // with an empty cache it is abandoned: the iteration counts as lost and the vehicle dead-reckons.

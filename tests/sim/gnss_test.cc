@@ -40,8 +40,9 @@ TEST(Gnss, FixErrorsAndOutagesHaveTheDocumentedSizes) {
   const double expected_xy = std::hypot(o.bias_std_m, o.noise_std_m);
   EXPECT_NEAR(std::sqrt(sum2_xy / (2.0 * static_cast<double>(fixes))), expected_xy, 0.05 * expected_xy);
   EXPECT_NEAR(std::sqrt(sum2_z / static_cast<double>(fixes)), o.vertical_std_m, 0.05 * o.vertical_std_m);
-  // Between two fixes 0.2 s apart the slow error barely moves (its fastest sinusoid, 20 s, moves
-  // it by under 2 % of noise_std_m there), so the step is the white noise twice: sqrt(2) sigma.
+  // Between two fixes 0.2 s apart the slow error barely moves: at the fastest wavelength (20 s)
+  // its RMS step is at most bias_std_m x 2 pi / 20 x 0.2 = 0.094 m, which adds under 2 % to the
+  // sqrt(2) noise_std_m of two independent white draws. So the step is the white noise twice.
   EXPECT_NEAR(std::sqrt(sum2_step / static_cast<double>(steps)) / std::sqrt(2.0), o.noise_std_m, 0.05 * o.noise_std_m);
   // Outages: a share of time of outage_mean_s / (60 / outages_per_min + outage_mean_s) = 8 / 68 =
   // 0.118; over ~290 cycles its standard error is 0.0085 (delta method over the exponential gap and

@@ -146,12 +146,12 @@ void PoseTracker::AddPositionFix(int64_t stamp_ns, const Eigen::Vector3d& positi
   fix_ = Fix{stamp_ns, position_in_map};
 }
 
-bool PoseTracker::FreshFix(int64_t stamp_ns) const {
+bool PoseTracker::HasFreshFix(int64_t stamp_ns) const {
   return fix_ && std::abs(static_cast<double>(stamp_ns - fix_->stamp_ns)) <= options_.gnss_max_age_s * 1e9;
 }
 
 std::string PoseTracker::GnssDisagreement(const geometry::Rigid3d& map_from_body, int64_t stamp_ns) const {
-  if (options_.gnss_gate_sigmas <= 0.0 || !FreshFix(stamp_ns)) return {};
+  if (options_.gnss_gate_sigmas <= 0.0 || !HasFreshFix(stamp_ns)) return {};
   const auto moved = odometry_.Motion(std::min(stamp_ns, fix_->stamp_ns), std::max(stamp_ns, fix_->stamp_ns));
   if (!moved) return {};
   const double distance = (map_from_body.translation - fix_->position).head<2>().norm();
@@ -260,7 +260,7 @@ SelectionRequest PoseTracker::Begin(const msg::FeatureFrame& frame) {
       }
     }
     open.prior = prior;
-  } else if (FreshFix(stamp)) {
+  } else if (HasFreshFix(stamp)) {
     open.search_centre = fix_->position;
   }
   open.result.stamp_ns = stamp;

@@ -198,7 +198,7 @@ class PoseTracker {
 
   bool iteration_open() const { return open_.has_value(); }
   // Whether a GNSS fix no older than gnss_max_age_s at `stamp_ns` is held.
-  bool HasFreshFix(int64_t stamp_ns) const { return FreshFix(stamp_ns); }
+  bool HasFreshFix(int64_t stamp_ns) const;
   // The request the open iteration waits for an answer to (0 when none is open).
   uint64_t open_request_id() const { return open_ ? open_->request.request_id : 0; }
   // The stamp of the last frame begun; nullopt before the first (and after Reset).
@@ -238,8 +238,6 @@ class PoseTracker {
   // Why the latest GNSS fix refuses `map_from_body` at `stamp_ns`; empty when it does not (or
   // there is no fresh fix, or no odometry between the two stamps).
   std::string GnssDisagreement(const geometry::Rigid3d& map_from_body, int64_t stamp_ns) const;
-  // A fix no older than gnss_max_age_s at `stamp_ns`.
-  bool FreshFix(int64_t stamp_ns) const;
   // Drops the odometry before the previous frame and the latest fix (what is still asked for).
   void DropOldOdometry();
 
